@@ -28,7 +28,8 @@
 //! Modules follow the data flow: [`model`] (model directories, validation, embedded models) →
 //! [`kinematics`] (DH chain, Jacobians, inertia) → [`propagation`] (transfer matrices and gains) →
 //! [`analysis`] (statistics and the paper's analyses) → [`report`] (files).
-//! Patients' tremor recordings are read, and their Welch cross-spectra computed, in [`recording`].
+//! Patients' tremor recordings are read, and their Welch cross-spectra computed, in [`recording`]; the muscle
+//! drive that could cause a recorded tremor is inferred, with intervals, in [`inference`].
 //!
 //! ```
 //! use tremorplan::{Model, PostureResponse};
@@ -49,6 +50,7 @@ pub mod cli;
 pub mod dof;
 pub mod error;
 pub mod finite;
+pub mod inference;
 pub mod kinematics;
 pub mod model;
 pub mod output;

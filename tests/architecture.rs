@@ -22,6 +22,8 @@ const LAYERS: &[&[&str]] = &[
     &["transfer"],
     &["propagation"],
     &["sensitivity"],
+    // From recorded tremor to the muscle drive (below planning, which reads inferred drive files).
+    &["inference"],
     // The paper's analyses and planning: siblings, neither imports the other.
     &["analysis", "plan"],
     // Files and figures.

@@ -1,0 +1,538 @@
+//! The fit: alternating shape and weight updates with the non-negative least-squares fit of the powers,
+//! then per-muscle and per-group intervals, then what the recordings cannot tell.
+
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::design::{self, Layout, RowKey, System};
+use super::identify::{self, AntagonistPair, Group};
+use super::observation::Observation;
+use super::solver::{bounded_least_squares, extreme_in_ball};
+use super::{InferenceSettings, Prior};
+use crate::dof::{DOF_NAMES, MUSCLE_NAMES, N_MUSCLES};
+use crate::error::{Error, Result};
+use crate::model::Model;
+
+/// One muscle's inferred drive.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MuscleEstimate {
+    /// The muscle (abbreviation).
+    pub muscle: String,
+    /// The fitted amplitude `√(2 P_j)` (MVC, a peak amplitude; see the module docs).
+    pub amplitude_mvc: f64,
+    /// The smallest amplitude consistent with the recordings (MVC).
+    pub min_mvc: f64,
+    /// The largest amplitude consistent with the recordings (MVC); the settings' cap when unbounded.
+    pub max_mvc: f64,
+    /// False when the recordings do not bound the muscle below the cap (it barely moves the measured DOF).
+    pub bounded: bool,
+    /// The muscle's share of the fitted band power of the measured DOF (summed over recordings), in [0, 1].
+    pub power_share: f64,
+    /// The identifiability group it belongs to (index into [`Inference::groups`]), if any.
+    pub group: Option<usize>,
+}
+
+/// Measured against fitted coherence of two DOF of a recording, over the band.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CoherencePair {
+    /// The first DOF.
+    pub a: String,
+    /// The second DOF.
+    pub b: String,
+    /// Measured band coherence, in [0, 1].
+    pub measured: f64,
+    /// Fitted band coherence (noise floors included), in [0, 1].
+    pub fitted: f64,
+}
+
+/// One recording's fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecordingFit {
+    /// The recording's file.
+    pub source: String,
+    /// The operating posture's label.
+    pub posture: String,
+    /// Its DH angles (degrees).
+    pub posture_angles_deg: Vec<f64>,
+    /// The measured DOF.
+    pub dofs: Vec<String>,
+    /// Whether phases (cross-spectra) were fitted (false for a summary).
+    pub has_phases: bool,
+    /// The tremor peak frequency (Hz).
+    pub peak_hz: f64,
+    /// The bins' frequencies (Hz).
+    pub frequencies_hz: Vec<f64>,
+    /// The fitted tremor shape s(f) (1/Hz, `Σ s Δf = 1`).
+    pub shape_per_hz: Vec<f64>,
+    /// Measured PSD per DOF per bin (rad²/Hz): `[dof][bin]`.
+    pub measured_psd: Vec<Vec<f64>>,
+    /// Fitted PSD per DOF per bin, noise floor included (rad²/Hz).
+    pub fitted_psd: Vec<Vec<f64>>,
+    /// The fitted white sensor-noise floor per DOF (rad²/Hz; 0 without one).
+    pub noise_floor_rad2_per_hz: Vec<f64>,
+    /// Measured band power per DOF (rad²).
+    pub measured_band_power_rad2: Vec<f64>,
+    /// Band power per DOF that the fitted drive explains (rad², noise excluded).
+    pub drive_band_power_rad2: Vec<f64>,
+    /// Band power per DOF of the fitted noise floor (rad²).
+    pub noise_band_power_rad2: Vec<f64>,
+    /// Band coherence of every pair of DOF, measured and fitted.
+    pub coherence: Vec<CoherencePair>,
+    /// This recording's share of χ² at the fit.
+    pub chi2: f64,
+    /// Its number of data rows.
+    pub rows: usize,
+}
+
+/// The inferred drive with its intervals and what the recordings cannot tell.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Inference {
+    /// One estimate per muscle, in model order.
+    pub muscles: Vec<MuscleEstimate>,
+    /// Identifiability groups.
+    pub groups: Vec<Group>,
+    /// Antagonist pairs (opposite columns).
+    pub antagonists: Vec<AntagonistPair>,
+    /// Per recording.
+    pub recordings: Vec<RecordingFit>,
+    /// χ² of the best (prior-free) fit.
+    pub chi2_min: f64,
+    /// Degrees of freedom ν: data rows less fitted parameters (powers, noise floors, shape bins).
+    pub degrees_of_freedom: usize,
+    /// `χ²_min / ν` (1 when ν is 0).
+    pub reduced_chi2: f64,
+    /// Δχ² of the intervals: `χ²₁(confidence) · max(1, reduced χ²)`.
+    pub threshold: f64,
+    /// The confidence of each interval.
+    pub confidence: f64,
+    /// The prior of the point estimate.
+    pub prior: Prior,
+    /// Number of data rows.
+    pub data_rows: usize,
+    /// χ² of the point estimate (equal to `chi2_min` without a prior).
+    pub chi2_point: f64,
+}
+
+impl Inference {
+    /// The muscle with the largest share of the fitted power, if any muscle has power.
+    pub fn largest_contributor(&self) -> Option<usize> {
+        (0..N_MUSCLES)
+            .filter(|&j| self.muscles[j].power_share > 0.0)
+            .max_by(|&a, &b| self.muscles[a].power_share.total_cmp(&self.muscles[b].power_share))
+    }
+
+    /// The amplitudes (MVC) in model order.
+    pub fn amplitudes(&self) -> Vec<f64> {
+        self.muscles.iter().map(|m| m.amplitude_mvc).collect()
+    }
+}
+
+/// The whitened system reduced by QR, with its columns scaled to unit norm.
+struct Reduced {
+    r: DMatrix<f64>,
+    y: DVector<f64>,
+    /// ‖b‖² − ‖y‖²: the misfit no x can remove.
+    perp2: f64,
+    norms: Vec<f64>,
+    /// Gram matrix of the unit columns (cosines).
+    gram: DMatrix<f64>,
+}
+
+fn reduce(system: &System) -> Reduced {
+    let mut a = system.a.clone();
+    let norms: Vec<f64> = (0..a.ncols())
+        .map(|j| {
+            let n = a.column(j).norm();
+            if n > 0.0 {
+                a.column_mut(j).scale_mut(1.0 / n);
+                n
+            } else {
+                // A column of zeros (a muscle the measured DOF cannot see): keep it unscaled.
+                1.0
+            }
+        })
+        .collect();
+    let gram = a.transpose() * &a;
+    let qr = a.qr();
+    let r = qr.r();
+    let mut y = system.b.clone();
+    qr.q_tr_mul(&mut y);
+    let y = y.rows(0, r.nrows()).into_owned();
+    let perp2 = (system.b.norm_squared() - y.norm_squared()).max(0.0);
+    Reduced {
+        r,
+        y,
+        perp2,
+        norms,
+        gram,
+    }
+}
+
+/// Everything the rounds produce: the final system, its reduction and the least-squares solution (scaled).
+struct Rounds {
+    reduced: Reduced,
+    system: System,
+    shapes: Vec<Vec<f64>>,
+    hi: Vec<f64>,
+    x: Vec<f64>,
+}
+
+fn upper_bounds(observations: &[Observation], layout: &Layout, norms: &[f64], p_max: f64) -> Vec<f64> {
+    let mut hi = vec![0.0; layout.n];
+    for j in 0..N_MUSCLES {
+        hi[j] = p_max * norms[j];
+    }
+    for (o, start) in observations.iter().zip(&layout.noise_start) {
+        if let Some(s) = start {
+            for i in 0..o.channels() {
+                // White noise lies below most of the band: its floor is at most ten times the band's median
+                // PSD (a bound far above any plausible floor, and far tighter than the peak's).
+                let mut psd: Vec<f64> = o.measured.iter().map(|m| m[(i, i)].re.max(0.0)).collect();
+                psd.sort_by(f64::total_cmp);
+                hi[s + i] = 10.0 * psd[psd.len() / 2] * norms[s + i];
+            }
+        }
+    }
+    hi
+}
+
+/// The bounds capped at `limit` (times 1.5, and at least 1, so that the cap itself is never reached).
+///
+/// Every design column is a whitened PSD matrix (`g gᴴ`, or a noise floor's diagonal), and the Frobenius
+/// product of two PSD matrices is non-negative: the unit columns have non-negative cosines, so for x ≥ 0,
+/// `‖R x‖² = Σ_jk x_j x_k cos_jk ≥ ‖x‖²`. Any x with `‖R x − y‖ ≤ ρ` thus has `‖x‖ ≤ ‖y‖ + ρ`, and
+/// capping the box there changes no solution. It keeps Clarabel's data within a sane range: a muscle the
+/// data rule out with enormous precision has a scaled bound of 10¹² and more, which the solver cannot tell
+/// from an unbounded problem.
+fn cap(hi: &[f64], limit: f64) -> Vec<f64> {
+    let c = (1.5 * limit).max(1.0);
+    hi.iter().map(|h| h.min(c)).collect()
+}
+
+fn unscale(x: &[f64], norms: &[f64]) -> Vec<f64> {
+    x.iter().zip(norms).map(|(v, n)| v / n).collect()
+}
+
+fn predicted_all(
+    observations: &[Observation],
+    g: &[Vec<DMatrix<Complex64>>],
+    layout: &Layout,
+    shapes: &[Vec<f64>],
+    p: &[f64],
+    with_noise: bool,
+) -> Vec<Vec<DMatrix<Complex64>>> {
+    observations
+        .iter()
+        .enumerate()
+        .map(|(obs, o)| {
+            let noise = layout.noise_start[obs]
+                .filter(|_| with_noise)
+                .map(|s| &p[s..s + o.channels()]);
+            (0..o.frequencies_hz.len())
+                .map(|m| design::predicted(o, &g[obs][m], shapes[obs][m], &p[..N_MUSCLES], noise))
+                .collect()
+        })
+        .collect()
+}
+
+fn fit_rounds(
+    observations: &[Observation],
+    g: &[Vec<DMatrix<Complex64>>],
+    rows: &[RowKey],
+    layout: &Layout,
+    settings: &InferenceSettings,
+) -> Result<Rounds> {
+    let p_max = 0.5 * settings.max_amplitude_mvc * settings.max_amplitude_mvc;
+    let mut shapes: Vec<Vec<f64>> = observations
+        .iter()
+        .zip(g)
+        .map(|(o, gm)| design::initial_shape(o, gm))
+        .collect();
+    let mut reference: Vec<Vec<DMatrix<Complex64>>> = observations.iter().map(|o| o.measured.clone()).collect();
+    let zeros = vec![0.0; layout.n];
+    for round in 0..settings.iterations {
+        let system = design::build(observations, g, rows, layout, &shapes, &reference);
+        let reduced = reduce(&system);
+        let hi = upper_bounds(observations, layout, &reduced.norms, p_max);
+        // The least-squares optimum has ‖R x − y‖ ≤ ‖y‖ (x = 0 is feasible), so ‖x‖ ≤ 2‖y‖ (see `cap`).
+        let capped = cap(&hi, 2.0 * reduced.y.norm());
+        let (x, _) = bounded_least_squares(&reduced.r, &reduced.y, &capped, &zeros, &zeros)?;
+        if round + 1 == settings.iterations {
+            return Ok(Rounds {
+                reduced,
+                system,
+                shapes,
+                hi,
+                x,
+            });
+        }
+        let p = unscale(&x, &reduced.norms);
+        shapes = design::update_shapes(observations, rows, &system, &p, &shapes);
+        reference = predicted_all(observations, g, layout, &shapes, &p, true);
+    }
+    unreachable!("settings.iterations ≥ 1 is validated")
+}
+
+fn chi2(reduced: &Reduced, x: &[f64]) -> f64 {
+    let x = DVector::from_column_slice(x);
+    (&reduced.r * x - &reduced.y).norm_squared() + reduced.perp2
+}
+
+/// The point estimate under the prior (scaled variables); the prior acts on the muscles' powers only.
+fn point_estimate(rounds: &Rounds, prior: Prior, hi: &[f64]) -> Result<Vec<f64>> {
+    let n = rounds.x.len();
+    let on_muscles = |v: f64| {
+        (0..n)
+            .map(|j| if j < N_MUSCLES { v } else { 0.0 })
+            .collect::<Vec<f64>>()
+    };
+    let (ridge, l1) = match prior {
+        Prior::None => return Ok(rounds.x.clone()),
+        Prior::Ridge => (on_muscles(1.0), on_muscles(0.0)),
+        Prior::Sparse => (on_muscles(0.0), on_muscles(1.0)),
+    };
+    Ok(bounded_least_squares(&rounds.reduced.r, &rounds.reduced.y, hi, &ridge, &l1)?.0)
+}
+
+/// The smallest and largest of `Σ_{j ∈ set} P_j` within the radius (powers, MVC²).
+fn power_interval(rounds: &Rounds, radius: f64, hi: &[f64], set: &[usize]) -> Result<(f64, f64)> {
+    let mut c = vec![0.0; rounds.x.len()];
+    for &j in set {
+        c[j] = 1.0 / rounds.reduced.norms[j];
+    }
+    let at_fit: f64 = set.iter().map(|&j| rounds.x[j] * c[j]).sum();
+    // The box's lower corner is feasible whenever the fit has these powers at 0.
+    let lo = if at_fit == 0.0 {
+        0.0
+    } else {
+        extreme_in_ball(&rounds.reduced.r, &rounds.reduced.y, radius, &c, false, hi)?.min(at_fit)
+    };
+    let hi = extreme_in_ball(&rounds.reduced.r, &rounds.reduced.y, radius, &c, true, hi)?.max(at_fit);
+    Ok((lo.max(0.0), hi))
+}
+
+fn amplitude(power: f64) -> f64 {
+    (2.0 * power.max(0.0)).sqrt()
+}
+
+/// Infers the drive of the 50 muscles from one or more observations fitted jointly with one drive (see the
+/// module docs for the model, the noise model and the thresholds).
+pub fn infer(model: &Model, observations: &[Observation], settings: &InferenceSettings) -> Result<Inference> {
+    settings.validate()?;
+    check_observations(observations)?;
+    let g = design::transfer_columns(model, observations)?;
+    let rows = design::rows(observations);
+    let layout = Layout::new(observations);
+    let rounds = fit_rounds(observations, &g, &rows, &layout, settings)?;
+    let chi2_min = chi2(&rounds.reduced, &rounds.x);
+    let shape_params: usize = observations
+        .iter()
+        .filter(|o| o.channels() >= 2 && o.has_phases)
+        .map(|o| o.frequencies_hz.len())
+        .sum();
+    let free = layout.n + shape_params;
+    let dof = rows.len().saturating_sub(free);
+    let reduced_chi2 = if dof > 0 { chi2_min / dof as f64 } else { 1.0 };
+    let threshold = settings.chi2_quantile() * reduced_chi2.max(1.0);
+    let radius = ((&rounds.reduced.r * DVector::from_column_slice(&rounds.x) - &rounds.reduced.y).norm_squared()
+        + threshold)
+        .sqrt();
+    let capped = cap(&rounds.hi, rounds.reduced.y.norm() + radius);
+    let x_point = point_estimate(&rounds, settings.prior, &capped)?;
+    let intervals: Vec<(f64, f64)> = (0..N_MUSCLES)
+        .into_par_iter()
+        .map(|j| power_interval(&rounds, radius, &capped, &[j]))
+        .collect::<Result<_>>()?;
+    let observable: Vec<bool> = (0..N_MUSCLES).map(|j| rounds.system.a.column(j).norm() > 0.0).collect();
+    let group_sets = identify::groups(&rounds.reduced.gram, &observable, settings.group_cosine);
+    let group_intervals: Vec<(f64, f64)> = group_sets
+        .par_iter()
+        .map(|set| power_interval(&rounds, radius, &capped, set))
+        .collect::<Result<_>>()?;
+    let p_point = unscale(&x_point, &rounds.reduced.norms);
+    let p_max = 0.5 * settings.max_amplitude_mvc * settings.max_amplitude_mvc;
+    let groups: Vec<Group> = group_sets
+        .iter()
+        .zip(&group_intervals)
+        .map(|(set, &(lo, hi))| Group {
+            muscles: set.iter().map(|&j| MUSCLE_NAMES[j].to_string()).collect(),
+            indices: set.clone(),
+            min_cosine: identify::min_cosine(&rounds.reduced.gram, set),
+            combined_mvc: amplitude(set.iter().map(|&j| p_point[j]).sum()),
+            combined_min_mvc: amplitude(lo),
+            combined_max_mvc: amplitude(hi),
+        })
+        .collect();
+    let antagonists = antagonist_pairs(&g, &groups, settings.group_cosine);
+    let recordings = recording_fits(observations, &g, &rows, &layout, &rounds, &p_point);
+    let shares = power_shares(observations, &g, &rounds.shapes, &p_point);
+    let muscles = (0..N_MUSCLES)
+        .map(|j| MuscleEstimate {
+            muscle: MUSCLE_NAMES[j].to_string(),
+            amplitude_mvc: amplitude(p_point[j]),
+            min_mvc: amplitude(intervals[j].0),
+            max_mvc: amplitude(intervals[j].1),
+            bounded: intervals[j].1 < p_max * (1.0 - 1e-6),
+            power_share: shares[j],
+            group: groups.iter().position(|gr| gr.indices.contains(&j)),
+        })
+        .collect();
+    let inference = Inference {
+        muscles,
+        groups,
+        antagonists,
+        recordings,
+        chi2_min,
+        degrees_of_freedom: dof,
+        reduced_chi2,
+        threshold,
+        confidence: settings.confidence,
+        prior: settings.prior,
+        data_rows: rows.len(),
+        chi2_point: chi2(&rounds.reduced, &x_point),
+    };
+    crate::finite::ensure_finite(&inference, "the inferred drive")?;
+    Ok(inference)
+}
+
+fn check_observations(observations: &[Observation]) -> Result<()> {
+    if observations.is_empty() {
+        return Err(Error::usage("RECORDING", "the inference needs at least one recording"));
+    }
+    for o in observations {
+        if o.channels() == 0 || o.frequencies_hz.is_empty() || o.measured.len() != o.frequencies_hz.len() {
+            return Err(Error::Invalid {
+                location: crate::error::Location::file(&o.source),
+                message: "no measured DOF or no bins in the band: nothing to fit".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn antagonist_pairs(g: &[Vec<DMatrix<Complex64>>], groups: &[Group], threshold: f64) -> Vec<AntagonistPair> {
+    let mut out = Vec::new();
+    for group in groups {
+        for (a, &j) in group.indices.iter().enumerate() {
+            for &k in &group.indices[a + 1..] {
+                let correlation = identify::column_correlation(g, j, k);
+                if correlation <= -threshold {
+                    out.push(AntagonistPair {
+                        a: MUSCLE_NAMES[j].to_string(),
+                        b: MUSCLE_NAMES[k].to_string(),
+                        correlation,
+                        matters: group.combined_min_mvc > 0.0,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Each muscle's share of the fitted band power of the measured DOF, over every recording.
+fn power_shares(
+    observations: &[Observation],
+    g: &[Vec<DMatrix<Complex64>>],
+    shapes: &[Vec<f64>],
+    p: &[f64],
+) -> Vec<f64> {
+    let mut power = vec![0.0; N_MUSCLES];
+    for (obs, o) in observations.iter().enumerate() {
+        for (m, gm) in g[obs].iter().enumerate() {
+            let w = shapes[obs][m] * o.resolution_hz;
+            for j in 0..N_MUSCLES {
+                power[j] += w * p[j] * gm.column(j).iter().map(|v| v.norm_sqr()).sum::<f64>();
+            }
+        }
+    }
+    let total: f64 = power.iter().sum();
+    power
+        .iter()
+        .map(|v| if total > 0.0 { v / total } else { 0.0 })
+        .collect()
+}
+
+fn recording_fits(
+    observations: &[Observation],
+    g: &[Vec<DMatrix<Complex64>>],
+    rows: &[RowKey],
+    layout: &Layout,
+    rounds: &Rounds,
+    p: &[f64],
+) -> Vec<RecordingFit> {
+    let full = predicted_all(observations, g, layout, &rounds.shapes, p, true);
+    let drive = predicted_all(observations, g, layout, &rounds.shapes, p, false);
+    let residual = &rounds.system.a
+        * DVector::from_column_slice(
+            &rounds
+                .x
+                .iter()
+                .zip(&rounds.reduced.norms)
+                .map(|(v, n)| v / n)
+                .collect::<Vec<_>>(),
+        )
+        - &rounds.system.b;
+    observations
+        .iter()
+        .enumerate()
+        .map(|(obs, o)| {
+            let c = o.channels();
+            let df = o.resolution_hz;
+            let psd = |set: &[DMatrix<Complex64>], i: usize| set.iter().map(|s| s[(i, i)].re).collect::<Vec<f64>>();
+            let band = |set: &[DMatrix<Complex64>], i: usize| psd(set, i).iter().sum::<f64>() * df;
+            let noise: Vec<f64> = (0..c)
+                .map(|i| layout.noise_start[obs].map(|s| p[s + i]).unwrap_or(0.0))
+                .collect();
+            let mut coherence = Vec::new();
+            for i in 0..c {
+                for k in i + 1..c {
+                    coherence.push(CoherencePair {
+                        a: DOF_NAMES[o.dofs[i].index()].to_string(),
+                        b: DOF_NAMES[o.dofs[k].index()].to_string(),
+                        measured: band_coherence(&o.measured, i, k),
+                        fitted: band_coherence(&full[obs], i, k),
+                    });
+                }
+            }
+            let mine: Vec<usize> = (0..rows.len()).filter(|&r| rows[r].obs == obs).collect();
+            RecordingFit {
+                source: o.source.clone(),
+                posture: o.posture.label(),
+                posture_angles_deg: o.posture.angles_rad.iter().map(|a| a.to_degrees()).collect(),
+                dofs: o.dofs.iter().map(|d| d.name().to_string()).collect(),
+                has_phases: o.has_phases,
+                peak_hz: o.peak_hz,
+                frequencies_hz: o.frequencies_hz.clone(),
+                shape_per_hz: rounds.shapes[obs].clone(),
+                measured_psd: (0..c).map(|i| psd(&o.measured, i)).collect(),
+                fitted_psd: (0..c).map(|i| psd(&full[obs], i)).collect(),
+                measured_band_power_rad2: (0..c).map(|i| band(&o.measured, i)).collect(),
+                drive_band_power_rad2: (0..c).map(|i| band(&drive[obs], i)).collect(),
+                noise_band_power_rad2: noise.iter().map(|n| n * df * o.frequencies_hz.len() as f64).collect(),
+                noise_floor_rad2_per_hz: noise,
+                coherence,
+                chi2: mine.iter().map(|&r| residual[r] * residual[r]).sum(),
+                rows: mine.len(),
+            }
+        })
+        .collect()
+}
+
+/// `|Σ S_ik|² / (Σ S_ii Σ S_kk)` over the bins, in [0, 1]; 0 without power.
+fn band_coherence(s: &[DMatrix<Complex64>], i: usize, k: usize) -> f64 {
+    let (mut sik, mut sii, mut skk) = (Complex64::new(0.0, 0.0), 0.0, 0.0);
+    for m in s {
+        sik += m[(i, k)];
+        sii += m[(i, i)].re;
+        skk += m[(k, k)].re;
+    }
+    let d = sii * skk;
+    if d > 0.0 {
+        (sik.norm_sqr() / d).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}

@@ -1,0 +1,318 @@
+//! From a patient's recorded tremor to the muscle drive that could cause it, with intervals.
+//!
+//! ## The model of the recording
+//! With independent, random-phase drives to the 50 muscles, the model predicts the cross-spectral density
+//! matrix of the measured DOF (a subset Ω of the seven) of one recording as
+//!
+//! ```text
+//! S(f) = Σ_j p_j(f) g_j(f) g_j(f)ᴴ + diag(n),      S_ik = Σ_j p_j g_ij conj(g_kj) + δ_ik n_i
+//! ```
+//!
+//! with `g_j(f)` column j of the transfer matrix G(ω) = Z⁻¹ M diag(C h(ω)) (rad/MVC) of the recording's
+//! operating posture, restricted to Ω, and `p_j(f) ≥ 0` the drive's power spectral density (MVC²/Hz). The
+//! conjugation convention is the one of [`crate::recording::spectrum::CrossSpectrum`]
+//! (`S_ik = E[X_i conj(X_k)]`); the other one would turn every cross-spectrum's phase around
+//! ([`Observation::with_conjugated_spectra`] exists to show that the fit then gets worse).
+//!
+//! **Parametrization.** One tremor oscillator drives every muscle: `p_j(f) = P_j s_r(f)`, with `P_j` the
+//! drive's power in the band (MVC², shared by every recording: one drive) and `s_r(f) ≥ 0` the tremor's
+//! spectral shape in recording r, normalized to `Σ_m s_r(f_m) Δf = 1` over the band's bins. The shape is
+//! estimated from the data: first as `tr Ŝ(f) / Σ_ij |g_ij(f)|²` (the measured peak, with the model's gain
+//! divided out), then by alternating a per-bin least-squares update of `s_r` with the fit of P
+//! ([`InferenceSettings::iterations`] rounds). The intervals are conditional on the final shape.
+//!
+//! **Sensor noise.** `n_i ≥ 0` is a white noise floor (rad²/Hz) per DOF and recording on the diagonal only:
+//! independent sensors add no cross-spectrum. Without it the fit would explain the sensor's noise with
+//! muscle drive.
+//!
+//! **Noise model of the estimate.** A Welch estimate of K segments (Hann, 50 % overlap: an effective
+//! `K_eff = K / (1 + 2 ρ² (K − 1)/K)`, ρ = 0.1667 the overlap correlation of the Hann window) is, per bin,
+//! complex Wishart to first order: `Cov(Ŝ_ik, Ŝ_lm) = S_il conj(S_km) / K_eff`. The entries of one bin are
+//! strongly correlated (one muscle moves all of them with one realization of its drive), so the misfit of a
+//! bin is the Gaussian approximation of the Whittle likelihood, `K_eff ‖L⁻¹ (Ŝ − S) L⁻ᴴ‖²_F` with
+//! `S_ref = L Lᴴ`: weighting entries as independent would count one realization c² times and give
+//! intervals far too narrow. Bins are taken as independent. The first round uses the measured `Ŝ` as
+//! `S_ref`, later rounds the fitted `S` (so that a bin that came out high by chance is not down-weighted
+//! for it). A summary's band powers are independent, each with its stated relative uncertainty.
+//!
+//! **The fit.** Least squares over the whitened diagonal and the real and imaginary parts of the whitened
+//! off-diagonal terms of every bin of every recording: `χ²(P, n) = Σ_bins K_eff ‖L⁻¹(Ŝ − S)L⁻ᴴ‖²_F`, a convex QP
+//! in `(P, n) ≥ 0` with `P_j ≤ ½` (an amplitude of at most 1 MVC), solved with Clarabel. Optional priors
+//! choose among near-equivalent fits ([`Prior`]); they never enter the intervals.
+//!
+//! **Intervals.** For every muscle, the smallest and the largest `P_j` with `χ² ≤ χ²_min + Δ`, two SOCPs,
+//! where `Δ = χ²₁(confidence) · max(1, χ²_min / ν)`: the profile-likelihood threshold of one parameter
+//! (6.63 at the default 99 %), inflated by the reduced χ² when the fit is worse than the noise model says
+//! (ν = data − fitted parameters, the shape's bins included). A summary CSV gives only powers: its rows are
+//! the diagonal at the peak with a stated relative uncertainty ([`SUMMARY_RELATIVE_SD`]), and no phases.
+//!
+//! **What the recording cannot tell.** Muscles whose whitened design columns are nearly collinear
+//! (cosine ≥ [`InferenceSettings::group_cosine`]) form identifiability groups, reported with the interval of
+//! their combined amplitude. Each muscle enters through `g gᴴ`, which cannot see the sign of `g`: a muscle
+//! and one whose column is the negative of it in the measured DOF (opposite moment arms) give identical
+//! spectra, and are reported as antagonist pairs (EMG can tell them apart; kinematics cannot).
+//!
+//! ## Units of the result
+//! Amplitudes are the tool's drive amplitudes ([`crate::plan::spec::Drive`]): the peak amplitude `a_j` (MVC)
+//! of a sinusoidal drive `a_j cos(ωt + φ_j)`, so `a_j = √(2 P_j)` (a sinusoid of peak a has variance a²/2).
+//! Fed back with independent phases at the tremor peak frequency, `E|q_i|² / 2 = Σ_j |G_ij|² a_j² / 2` is the
+//! band power of DOF i (rad²) that the drive explains.
+//!
+//! ```
+//! use tremorplan::inference::{simulate, infer, InferenceSettings, Observation};
+//! use tremorplan::recording::spectrum::{analyze, TremorOutcome};
+//! let model = tremorplan::Model::embedded_default()?;
+//! let posture = model.posture_at("P1", model.postures[0].angles_rad)?;
+//! // FCU at 0.1 MVC, a 6 Hz tremor, 30 s of all seven DOF at 100 Hz, 25 dB SNR.
+//! let patient = simulate::SyntheticPatient::new(vec![(28, 0.1)], 6.0, 0.3, 25.0, 7);
+//! let recording = simulate::simulate(&model, &posture, &patient, &simulate::SimulationSettings::short(), 0)?;
+//! let settings = InferenceSettings::default();
+//! let TremorOutcome::Tremor(spectrum) = analyze(&recording, &settings.spectral)? else { panic!() };
+//! let observation = Observation::from_spectrum(&spectrum, posture)?;
+//! let fit = infer(&model, &[observation], &settings)?;
+//! let fcu = &fit.muscles[28];
+//! assert!(fcu.min_mvc <= 0.1 && 0.1 <= fcu.max_mvc, "{fcu:?}");
+//! # Ok::<(), tremorplan::Error>(())
+//! ```
+
+mod design;
+pub mod drive_file;
+mod fit;
+mod identify;
+mod observation;
+pub mod posture;
+pub mod simulate;
+mod solver;
+
+use serde::Serialize;
+
+pub use drive_file::{read_inferred_drive, InferredDrive};
+pub use fit::{infer, Inference, MuscleEstimate, RecordingFit};
+pub use identify::{AntagonistPair, Group};
+pub use observation::{Observation, SUMMARY_RELATIVE_SD};
+
+use crate::error::{Error, Result};
+use crate::recording::spectrum::{Band, SpectralSettings};
+
+/// A prior that picks one among fits of nearly equal misfit. Stated in whitened units: a unit of a scaled
+/// variable changes the prediction by one noise standard deviation (its design column has unit norm).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Prior {
+    /// Plain non-negative least squares.
+    None,
+    /// `+ ½ Σ x̃_j²`: spreads power among muscles the recording cannot tell apart.
+    Ridge,
+    /// `+ Σ x̃_j` (L1 on non-negative powers): as few muscles as the data allow.
+    Sparse,
+}
+
+impl Prior {
+    /// Parses `none`, `ridge`, `sparse`.
+    ///
+    /// ```
+    /// use tremorplan::inference::Prior;
+    /// assert_eq!(Prior::parse("sparse").unwrap(), Prior::Sparse);
+    /// assert!(Prior::parse("lasso").unwrap_err().to_string().contains("none, ridge, sparse"));
+    /// ```
+    pub fn parse(name: &str) -> Result<Prior> {
+        match name {
+            "none" => Ok(Prior::None),
+            "ridge" => Ok(Prior::Ridge),
+            "sparse" => Ok(Prior::Sparse),
+            other => Err(Error::unknown("prior", other, ["none", "ridge", "sparse"], None)),
+        }
+    }
+
+    /// The name as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Prior::None => "none",
+            Prior::Ridge => "ridge",
+            Prior::Sparse => "sparse",
+        }
+    }
+}
+
+/// Settings of the inference, with documented defaults ([`InferenceSettings::default`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct InferenceSettings {
+    /// The spectral analysis (band, resolution, checks); default [`SpectralSettings::default`] (4–12 Hz,
+    /// 0.25 Hz). The fit uses every bin of the band.
+    pub spectral: SpectralSettings,
+    /// The prior (default [`Prior::None`]).
+    pub prior: Prior,
+    /// The confidence of each muscle's interval (default 0.99: Δχ² = 6.63 before inflation).
+    pub confidence: f64,
+    /// The largest drive amplitude considered (MVC, default 1): the bound of every interval.
+    pub max_amplitude_mvc: f64,
+    /// Muscles whose whitened design columns have at least this cosine are one identifiability group
+    /// (default 0.98).
+    pub group_cosine: f64,
+    /// Rounds of shape and weight updates (default 4: the fit changes by far less than its interval after
+    /// three).
+    pub iterations: usize,
+}
+
+impl Default for InferenceSettings {
+    fn default() -> Self {
+        InferenceSettings {
+            spectral: SpectralSettings::default(),
+            prior: Prior::None,
+            confidence: 0.99,
+            max_amplitude_mvc: 1.0,
+            group_cosine: 0.98,
+            iterations: 4,
+        }
+    }
+}
+
+impl InferenceSettings {
+    /// These settings with another band.
+    ///
+    /// ```
+    /// use tremorplan::inference::InferenceSettings;
+    /// use tremorplan::recording::spectrum::Band;
+    /// let s = InferenceSettings::default().with_band(Band::new(3.0, 10.0).unwrap());
+    /// assert_eq!(s.spectral.band.low_hz(), 3.0);
+    /// ```
+    pub fn with_band(self, band: Band) -> Self {
+        InferenceSettings {
+            spectral: self.spectral.with_band(band),
+            ..self
+        }
+    }
+
+    /// Checks every setting; the error names it and what is acceptable.
+    ///
+    /// ```
+    /// let mut s = tremorplan::inference::InferenceSettings::default();
+    /// s.confidence = 1.0;
+    /// assert!(s.validate().is_err());
+    /// ```
+    pub fn validate(&self) -> Result<()> {
+        self.spectral.validate()?;
+        let bad = |what: &str, msg: String| Err(Error::usage(what, msg));
+        if !(self.confidence > 0.0 && self.confidence < 1.0) {
+            return bad("confidence", format!("must be in (0, 1), found {}", self.confidence));
+        }
+        if !(self.max_amplitude_mvc > 0.0 && self.max_amplitude_mvc <= 1.0) {
+            return bad(
+                "max_amplitude_mvc",
+                format!("must be in (0, 1] MVC, found {}", self.max_amplitude_mvc),
+            );
+        }
+        if !(self.group_cosine > 0.0 && self.group_cosine <= 1.0) {
+            return bad(
+                "group_cosine",
+                format!("must be in (0, 1], found {}", self.group_cosine),
+            );
+        }
+        if !(1..=50).contains(&self.iterations) {
+            return bad("iterations", format!("must be 1 to 50, found {}", self.iterations));
+        }
+        Ok(())
+    }
+
+    /// The profile-likelihood threshold of one parameter before inflation: the `confidence` quantile of χ²
+    /// with one degree of freedom, `(Φ⁻¹((1 + confidence)/2))²`.
+    ///
+    /// ```
+    /// let s = tremorplan::inference::InferenceSettings::default();
+    /// assert!((s.chi2_quantile() - 6.635).abs() < 0.01);
+    /// ```
+    pub fn chi2_quantile(&self) -> f64 {
+        let z = normal_quantile(0.5 * (1.0 + self.confidence));
+        z * z
+    }
+}
+
+/// The standard normal quantile (Acklam's rational approximation, relative error 1.2e-9, refined by one
+/// Halley step on an erfc of error 1.2e-7): far finer than a threshold needs.
+fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    let x = if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    };
+    // One Halley step on Φ(x) − p.
+    let e = 0.5 * erfc(-x / std::f64::consts::SQRT_2) - p;
+    let u = e * (2.0 * std::f64::consts::PI).sqrt() * (x * x / 2.0).exp();
+    x - u / (1.0 + x * u / 2.0)
+}
+
+/// The complementary error function (Numerical Recipes' Chebyshev fit, relative error < 1.2e-7), enough for
+/// one refinement step of the quantile.
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806
+                            + t * (0.27886807
+                                + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_match_tables() {
+        // χ²₁ quantiles: 3.841 (95 %), 6.635 (99 %), 10.83 (99.9 %).
+        for (c, q) in [(0.95, 3.841), (0.99, 6.635), (0.999, 10.828)] {
+            let s = InferenceSettings {
+                confidence: c,
+                ..Default::default()
+            };
+            assert!((s.chi2_quantile() - q).abs() < 2e-3, "{c}: {}", s.chi2_quantile());
+        }
+    }
+}

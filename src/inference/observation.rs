@@ -1,0 +1,185 @@
+//! What one recording tells the fit: its measured cross-spectra over the band, at its operating posture.
+
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::dof::Dof;
+use crate::error::{Error, Location, Result};
+use crate::model::Posture;
+use crate::recording::spectrum::TremorSpectrum;
+use crate::recording::{Quantity, TremorSummary};
+
+/// The overlap correlation of the periodic Hann window at 50 % overlap (Welch 1967; Harris 1978, table 1):
+/// the variance of a Welch estimate is that of `K / (1 + 2 ρ² (K − 1)/K)` independent segments.
+pub const HANN_OVERLAP_CORRELATION: f64 = 0.1667;
+
+/// The relative standard deviation taken for a summary's band power (a per-DOF RMS known to ±5 %, so its
+/// power to ±10 %): such systems report no segment count from which to derive it.
+pub const SUMMARY_RELATIVE_SD: f64 = 0.1;
+
+/// How the variance of a measured entry is modelled.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum EstimateNoise {
+    /// A Welch estimate of `effective_segments` independent segments (complex Wishart, see the module docs).
+    Welch {
+        /// K_eff.
+        effective_segments: f64,
+    },
+    /// A summary: each band power known to this relative standard deviation; no cross-spectra.
+    Summary {
+        /// The relative standard deviation of a power.
+        relative_sd: f64,
+    },
+}
+
+/// One recording as the fit sees it: the measured DOF, the bins of the band and the cross-spectral matrix
+/// at each (rad²/Hz), its operating posture and its noise model.
+#[derive(Debug, Clone)]
+pub struct Observation {
+    /// The recording's file.
+    pub source: String,
+    /// The operating posture (mean joint angles, or a tabulated posture).
+    pub posture: Posture,
+    /// The measured DOF (rows and columns of every matrix), in DOF order.
+    pub dofs: Vec<Dof>,
+    /// The bins' frequencies (Hz).
+    pub frequencies_hz: Vec<f64>,
+    /// The bin spacing Δf (Hz).
+    pub resolution_hz: f64,
+    /// Ŝ(f_m), one `c × c` Hermitian matrix per bin (rad²/Hz); a summary has one bin and no phases.
+    pub measured: Vec<DMatrix<Complex64>>,
+    /// The variance model of the measured entries.
+    pub noise: EstimateNoise,
+    /// The tremor's peak frequency (Hz): the peak of the channel with the most band power.
+    pub peak_hz: f64,
+    /// Whether off-diagonal entries (phases) are measured: false for a summary.
+    pub has_phases: bool,
+    /// Whether the fit adds a white sensor-noise floor per DOF (true for time series).
+    pub noise_floor: bool,
+}
+
+impl Observation {
+    /// The observation of an analysed recording in DH joint angles (channels [`Quantity::Dof`]) at `posture`:
+    /// every bin of the analysis band.
+    ///
+    /// ```
+    /// # use tremorplan::recording::{Channel, Quantity, Recording, Unit, spectrum};
+    /// # use tremorplan::Dof;
+    /// let t: Vec<f64> = (0..3000).map(|n| n as f64 / 100.0).collect();
+    /// let wfe = t.iter().map(|t| 0.3 + 0.02 * (2.0 * std::f64::consts::PI * 6.0 * t).sin()).collect();
+    /// let rec = Recording::new("w.csv", t, vec![Channel { quantity: Quantity::Dof(Dof::Wfe), unit: Unit::Radian, samples: wfe }])?;
+    /// let spectrum::TremorOutcome::Tremor(s) = spectrum::analyze(&rec, &Default::default())? else { panic!() };
+    /// let model = tremorplan::Model::embedded_default()?;
+    /// let o = tremorplan::inference::Observation::from_spectrum(&s, model.postures[0].clone())?;
+    /// assert_eq!(o.dofs, vec![Dof::Wfe]);
+    /// assert!((o.peak_hz - 6.0).abs() < 0.05);
+    /// # Ok::<(), tremorplan::Error>(())
+    /// ```
+    pub fn from_spectrum(spectrum: &TremorSpectrum, posture: Posture) -> Result<Observation> {
+        let csd = &spectrum.csd;
+        let mut dofs = Vec::new();
+        for q in csd.channels() {
+            match q {
+                Quantity::Dof(d) => dofs.push(*d),
+                Quantity::Coordinate(c) => {
+                    return Err(Error::Invalid {
+                        location: Location::file(csd.source()),
+                        message: format!(
+                            "channel `{c}` is an OpenSim coordinate; convert the recording to DH angles first \
+                             (Recording::to_dh)"
+                        ),
+                    })
+                }
+            }
+        }
+        let bins = csd.bins_in(spectrum.band);
+        let k = csd.segments() as f64;
+        let rho2 = HANN_OVERLAP_CORRELATION * HANN_OVERLAP_CORRELATION;
+        let effective_segments = k / (1.0 + 2.0 * rho2 * (k - 1.0) / k);
+        let peak_hz = spectrum
+            .channels
+            .iter()
+            .filter(|c| c.peak.is_some())
+            .max_by(|a, b| a.band_power_rad2.total_cmp(&b.band_power_rad2))
+            .and_then(|c| c.peak.map(|p| p.hz))
+            .unwrap_or(0.5 * (spectrum.band.low_hz() + spectrum.band.high_hz()));
+        Ok(Observation {
+            source: csd.source().to_string(),
+            posture,
+            dofs,
+            frequencies_hz: bins.clone().map(|m| csd.frequencies_hz()[m]).collect(),
+            resolution_hz: csd.resolution_hz(),
+            measured: bins.map(|m| csd.matrix(m)).collect(),
+            noise: EstimateNoise::Welch { effective_segments },
+            peak_hz,
+            has_phases: true,
+            noise_floor: true,
+        })
+    }
+
+    /// The observation of a per-DOF summary (`dof,rms_deg,peak_hz`): band powers only, no phases, at the
+    /// power-weighted mean of the peaks; each power known to ±[`SUMMARY_RELATIVE_SD`].
+    ///
+    /// ```
+    /// use tremorplan::recording::read::parse_summary;
+    /// let s = parse_summary("dof,rms_deg,peak_hz\nWFE,1.5,6\nFPS,0.5,6.2\n", "s.csv")?;
+    /// let model = tremorplan::Model::embedded_default()?;
+    /// let o = tremorplan::inference::Observation::from_summary(&s, model.postures[0].clone())?;
+    /// assert!(!o.has_phases);
+    /// assert_eq!(o.frequencies_hz.len(), 1);
+    /// # Ok::<(), tremorplan::Error>(())
+    /// ```
+    pub fn from_summary(summary: &TremorSummary, posture: Posture) -> Result<Observation> {
+        let mut rows: Vec<_> = summary.dofs.clone();
+        rows.sort_by_key(|d| d.dof);
+        let total: f64 = rows.iter().map(|d| d.rms_rad * d.rms_rad).sum();
+        if total <= 0.0 {
+            return Err(Error::Invalid {
+                location: Location::file(&summary.source),
+                message: "every RMS is 0: no tremor: nothing to plan".into(),
+            });
+        }
+        let peak_hz = rows.iter().map(|d| d.rms_rad * d.rms_rad * d.peak_hz).sum::<f64>() / total;
+        let c = rows.len();
+        // One bin of width 1 Hz whose "density" is the band power: the shape is then 1 at the peak.
+        let measured = DMatrix::from_fn(c, c, |i, k| {
+            Complex64::new(if i == k { rows[i].rms_rad * rows[i].rms_rad } else { 0.0 }, 0.0)
+        });
+        Ok(Observation {
+            source: summary.source.clone(),
+            posture,
+            dofs: rows.iter().map(|d| d.dof).collect(),
+            frequencies_hz: vec![peak_hz],
+            resolution_hz: 1.0,
+            measured: vec![measured],
+            noise: EstimateNoise::Summary {
+                relative_sd: SUMMARY_RELATIVE_SD,
+            },
+            peak_hz,
+            has_phases: false,
+            noise_floor: false,
+        })
+    }
+
+    /// The same observation with every cross-spectrum conjugated (`S_ik` ↦ `conj S_ik`): the other
+    /// conjugation convention, which does not match the model's. Only for showing that it fits worse.
+    pub fn with_conjugated_spectra(mut self) -> Observation {
+        for m in &mut self.measured {
+            *m = m.map(|v| v.conj());
+        }
+        self
+    }
+
+    /// Number of measured DOF.
+    pub fn channels(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// The measured band power of each DOF (rad²): `Σ_m Ŝ_ii(f_m) Δf`.
+    pub fn band_power(&self) -> Vec<f64> {
+        (0..self.channels())
+            .map(|i| self.measured.iter().map(|s| s[(i, i)].re).sum::<f64>() * self.resolution_hz)
+            .collect()
+    }
+}

@@ -1,0 +1,95 @@
+//! The operating posture of a recording: its mean DH joint angles, or a tabulated posture.
+//!
+//! A tremor is a small oscillation about a posture, so the model is linearized there: the transfer matrix
+//! G(ω) of the mean joint angles maps drive to joint rotation. OpenSim coordinates are converted to DH angles
+//! exactly, sample by sample ([`crate::recording::Recording::to_dh`]); to first order in the tremor this is
+//! the linearization `δθ = (∂θ/∂q) δq` of the pose map at the mean posture, and the spectra of the converted
+//! channels are `(∂θ/∂q) S_q (∂θ/∂q)ᵀ`. The fit uses the spectra of the converted channels.
+
+use crate::dof::{Vec7, DOF_NAMES, N_DOF};
+use crate::error::{Error, Location, Result};
+use crate::model::{Model, Posture};
+use crate::recording::{Quantity, Recording};
+
+/// How the operating posture of a recording is chosen.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PostureChoice {
+    /// The recording's mean DH angles (every DOF must be recorded).
+    MeanAngles,
+    /// A tabulated posture of the model (index into `model.postures`).
+    Tabulated(usize),
+}
+
+/// The mean DH angle of each DOF a recording has (rad), `None` for the others.
+///
+/// ```
+/// use tremorplan::recording::{Channel, Quantity, Recording, Unit};
+/// use tremorplan::Dof;
+/// let t: Vec<f64> = (0..20).map(|n| n as f64 * 0.01).collect();
+/// let ch = Channel { quantity: Quantity::Dof(Dof::Wfe), unit: Unit::Radian, samples: vec![0.25; 20] };
+/// let r = Recording::new("r", t, vec![ch])?;
+/// let mean = tremorplan::inference::posture::mean_angles(&r);
+/// assert_eq!(mean[5], Some(0.25));
+/// assert_eq!(mean[0], None);
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
+pub fn mean_angles(recording: &Recording) -> [Option<f64>; N_DOF] {
+    let mut out = [None; N_DOF];
+    for c in recording.channels() {
+        if let Quantity::Dof(d) = c.quantity {
+            out[d.index()] = Some(c.samples.iter().sum::<f64>() / c.samples.len() as f64);
+        }
+    }
+    out
+}
+
+/// The operating posture of a recording in DH angles: the posture at its mean angles (moment arms from the
+/// model's surface, inertia from its chain), or the tabulated posture chosen. A recording that lacks some
+/// DOF has no mean posture: the error names them and says to give `--posture`.
+///
+/// ```
+/// use tremorplan::inference::posture::{operating_posture, PostureChoice};
+/// use tremorplan::recording::{Channel, Quantity, Recording, Unit};
+/// use tremorplan::Dof;
+/// let model = tremorplan::Model::embedded_default()?;
+/// let t: Vec<f64> = (0..20).map(|n| n as f64 * 0.01).collect();
+/// let ch = Channel { quantity: Quantity::Dof(Dof::Wfe), unit: Unit::Radian, samples: vec![0.25; 20] };
+/// let r = Recording::new("wrist.csv", t, vec![ch])?;
+/// let e = operating_posture(&model, &r, &PostureChoice::MeanAngles).unwrap_err().to_string();
+/// assert!(e.contains("SFE, SAA, SIER, EFE, FPS, WRUD") && e.contains("--posture"), "{e}");
+/// let p = operating_posture(&model, &r, &PostureChoice::Tabulated(2))?;
+/// assert_eq!(p.id, 3);
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
+pub fn operating_posture(model: &Model, recording: &Recording, choice: &PostureChoice) -> Result<Posture> {
+    match choice {
+        PostureChoice::Tabulated(i) => model.postures.get(*i).cloned().ok_or_else(|| {
+            Error::unknown(
+                "posture",
+                &i.to_string(),
+                model.postures.iter().map(|p| p.label()),
+                None,
+            )
+        }),
+        PostureChoice::MeanAngles => {
+            let mean = mean_angles(recording);
+            let missing: Vec<&str> = (0..N_DOF)
+                .filter(|&i| mean[i].is_none())
+                .map(|i| DOF_NAMES[i])
+                .collect();
+            if !missing.is_empty() {
+                return Err(Error::Invalid {
+                    location: Location::file(recording.source()),
+                    message: format!(
+                        "the recording has no {}: its mean posture is unknown; give the posture it was recorded in \
+                         with --posture NAME|N",
+                        missing.join(", ")
+                    ),
+                });
+            }
+            let angles = Vec7::from_fn(|i, _| mean[i].expect("checked"));
+            let name = format!("mean of {}", recording.source());
+            model.posture_at(&name, angles)
+        }
+    }
+}

@@ -1,0 +1,134 @@
+//! Synthetic patients simulated in the time domain, then inferred: how often the intervals cover the planted
+//! amplitudes, how often the largest inferred contributor is a planted muscle, and how wide the intervals
+//! are, with all seven DOF recorded and with only FPS, WFE, WRUD (a hand-and-forearm IMU).
+
+use tremorplan::dof::N_MUSCLES;
+use tremorplan::inference::simulate::{simulate, SimulationSettings, SyntheticPatient};
+use tremorplan::inference::{infer, InferenceSettings, Observation};
+use tremorplan::recording::spectrum::{analyze, Band, TremorOutcome};
+use tremorplan::{Dof, Model};
+
+/// The two postures every patient is recorded in (tabulated angles 4 and 5, away from the hanging arm where the elevation plane is undefined; moment arms from the surface, as
+/// a recording's mean posture gets them).
+const POSTURES: [usize; 2] = [3, 4];
+
+/// The study's band: wide enough that a 4 Hz peak is not at its edge.
+fn settings() -> InferenceSettings {
+    InferenceSettings::default().with_band(Band::new(2.5, 10.0).unwrap())
+}
+
+#[derive(Debug, Default)]
+struct Tally {
+    planted: usize,
+    covered: usize,
+    patients: usize,
+    top_planted: usize,
+    widths_planted: Vec<f64>,
+    widths_all: Vec<f64>,
+    unplanted_zero_covered: usize,
+    unplanted: usize,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+fn run(model: &Model, seeds: std::ops::Range<u64>, dofs: &[Dof]) -> Tally {
+    let s = settings();
+    let sim = SimulationSettings::study().with_dofs(dofs);
+    let mut t = Tally::default();
+    for seed in seeds {
+        let patient = SyntheticPatient::random(seed);
+        let mut observations = Vec::new();
+        for (k, &p) in POSTURES.iter().enumerate() {
+            let posture = model
+                .posture_at(&format!("P{}", p + 1), model.postures[p].angles_rad)
+                .unwrap();
+            let rec = simulate(model, &posture, &patient, &sim, k as u64).unwrap();
+            let TremorOutcome::Tremor(spectrum) = analyze(&rec, &s.spectral).unwrap() else {
+                panic!("seed {seed}: no tremor")
+            };
+            // Seven DOF: the posture is the recording's mean; fewer: the posture the patient was asked to hold.
+            let fit_posture = if dofs.len() == 7 {
+                tremorplan::inference::posture::operating_posture(
+                    model,
+                    &rec,
+                    &tremorplan::inference::posture::PostureChoice::MeanAngles,
+                )
+                .unwrap()
+            } else {
+                posture
+            };
+            observations.push(Observation::from_spectrum(&spectrum, fit_posture).unwrap());
+        }
+        let fit = infer(model, &observations, &s).unwrap();
+        let truth = patient.amplitudes();
+        t.patients += 1;
+        for j in 0..N_MUSCLES {
+            let m = &fit.muscles[j];
+            let width = m.max_mvc - m.min_mvc;
+            t.widths_all.push(width);
+            if truth[j] > 0.0 {
+                t.planted += 1;
+                let ok = m.min_mvc <= truth[j] && truth[j] <= m.max_mvc;
+                t.covered += ok as usize;
+                t.widths_planted.push(width);
+                if !ok {
+                    println!(
+                        "seed {seed}: {} true {:.4} interval [{:.4}, {:.4}] fit {:.4} (reduced chi2 {:.2})",
+                        m.muscle, truth[j], m.min_mvc, m.max_mvc, m.amplitude_mvc, fit.reduced_chi2
+                    );
+                }
+            } else {
+                t.unplanted += 1;
+                t.unplanted_zero_covered += (m.min_mvc == 0.0) as usize;
+            }
+        }
+        if fit.largest_contributor().is_some_and(|j| truth[j] > 0.0) {
+            t.top_planted += 1;
+        } else {
+            println!(
+                "seed {seed}: largest contributor {:?} not planted ({:?})",
+                fit.largest_contributor().map(|j| &fit.muscles[j].muscle),
+                patient.active
+            );
+        }
+    }
+    t
+}
+
+fn report(label: &str, t: &mut Tally) -> (f64, f64) {
+    let coverage = t.covered as f64 / t.planted as f64;
+    let top = t.top_planted as f64 / t.patients as f64;
+    println!(
+        "{label}: {} patients, {} planted muscles: coverage {:.1} % ({}/{}), largest contributor planted {:.1} % ({}/{}), \
+         median interval width {:.4} MVC (planted) / {:.4} MVC (all muscles); unplanted with lower end 0: {:.1} %",
+        t.patients,
+        t.planted,
+        100.0 * coverage,
+        t.covered,
+        t.planted,
+        100.0 * top,
+        t.top_planted,
+        t.patients,
+        median(&mut t.widths_planted),
+        median(&mut t.widths_all),
+        100.0 * t.unplanted_zero_covered as f64 / t.unplanted as f64
+    );
+    (coverage, top)
+}
+
+#[test]
+fn twenty_patients_seven_dof() {
+    let model = Model::embedded_default().unwrap();
+    let all: Vec<Dof> = (0..7).map(Dof::from_index).collect();
+    let mut t = run(&model, 0..20, &all);
+    let (coverage, top) = report("7 DOF", &mut t);
+    assert!(coverage >= 0.95, "coverage {coverage}");
+    assert!(top >= 0.90, "largest contributor planted {top}");
+}

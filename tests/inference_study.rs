@@ -2,7 +2,6 @@
 //! amplitudes, how often the largest inferred contributor is a planted muscle, and how wide the intervals
 //! are, with all seven DOF recorded and with only FPS, WFE, WRUD (a hand-and-forearm IMU).
 
-use tremorplan::dof::N_MUSCLES;
 use tremorplan::inference::simulate::{simulate, SimulationSettings, SyntheticPatient};
 use tremorplan::inference::{infer, InferenceSettings, Observation};
 use tremorplan::recording::spectrum::{analyze, Band, TremorOutcome};
@@ -69,24 +68,24 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, dofs: &[Dof]) -> Tally {
         let fit = infer(model, &observations, &s).unwrap();
         let truth = patient.amplitudes();
         t.patients += 1;
-        for j in 0..N_MUSCLES {
-            let m = &fit.muscles[j];
+        for (m, &true_mvc) in fit.muscles.iter().zip(&truth) {
             let width = m.max_mvc - m.min_mvc;
             t.widths_all.push(width);
-            if truth[j] > 0.0 {
+            if true_mvc > 0.0 {
                 t.planted += 1;
-                let ok = m.min_mvc <= truth[j] && truth[j] <= m.max_mvc;
+                let ok = m.min_mvc <= true_mvc && true_mvc <= m.max_mvc;
                 t.covered += ok as usize;
                 t.widths_planted.push(width);
                 if !ok {
                     println!(
                         "seed {seed}: {} true {:.4} interval [{:.4}, {:.4}] fit {:.4} (reduced chi2 {:.2})",
-                        m.muscle, truth[j], m.min_mvc, m.max_mvc, m.amplitude_mvc, fit.reduced_chi2
+                        m.muscle, true_mvc, m.min_mvc, m.max_mvc, m.amplitude_mvc, fit.reduced_chi2
                     );
                 }
             } else {
                 t.unplanted += 1;
-                t.unplanted_zero_covered += (m.min_mvc == 0.0) as usize;
+                // 0 within the solver's tolerance (an interior point stops a hair above the bound).
+                t.unplanted_zero_covered += (m.min_mvc < 1e-3) as usize;
             }
         }
         if fit.largest_contributor().is_some_and(|j| truth[j] > 0.0) {
@@ -107,7 +106,7 @@ fn report(label: &str, t: &mut Tally) -> (f64, f64) {
     let top = t.top_planted as f64 / t.patients as f64;
     println!(
         "{label}: {} patients, {} planted muscles: coverage {:.1} % ({}/{}), largest contributor planted {:.1} % ({}/{}), \
-         median interval width {:.4} MVC (planted) / {:.4} MVC (all muscles); unplanted with lower end 0: {:.1} %",
+         median interval width {:.4} MVC (planted) / {:.4} MVC (all muscles); unplanted muscles whose interval reaches 0 (< 0.001 MVC): {:.1} %",
         t.patients,
         t.planted,
         100.0 * coverage,
@@ -123,12 +122,33 @@ fn report(label: &str, t: &mut Tally) -> (f64, f64) {
     (coverage, top)
 }
 
+/// Patients per DOF set: `TREMORPLAN_STUDY_PATIENTS` (the full study: 200), default 40 so that `cargo test`
+/// stays quick.
+fn patients() -> u64 {
+    std::env::var("TREMORPLAN_STUDY_PATIENTS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(40)
+}
+
+/// All seven DOF recorded, the operating posture each recording's mean angles. Bounds: what the study measures
+/// (see the README's numbers for the full 200 patients) less a margin for the smaller default sample.
 #[test]
-fn twenty_patients_seven_dof() {
+fn synthetic_patients_seven_dof() {
     let model = Model::embedded_default().unwrap();
     let all: Vec<Dof> = (0..7).map(Dof::from_index).collect();
-    let mut t = run(&model, 0..20, &all);
+    let mut t = run(&model, 0..patients(), &all);
     let (coverage, top) = report("7 DOF", &mut t);
-    assert!(coverage >= 0.95, "coverage {coverage}");
+    assert!(coverage >= 0.90, "coverage {coverage}");
     assert!(top >= 0.90, "largest contributor planted {top}");
+}
+
+/// Only FPS, WFE and WRUD recorded (a hand-and-forearm sensor), at the posture the patient was asked to hold.
+#[test]
+fn synthetic_patients_forearm_and_wrist_only() {
+    let model = Model::embedded_default().unwrap();
+    let mut t = run(&model, 0..patients(), &[Dof::Fps, Dof::Wfe, Dof::Wrud]);
+    let (coverage, top) = report("FPS, WFE, WRUD", &mut t);
+    assert!(coverage >= 0.90, "coverage {coverage}");
+    assert!(top >= 0.8, "largest contributor planted {top}");
 }

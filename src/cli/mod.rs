@@ -5,11 +5,13 @@ pub mod args;
 mod console;
 mod design;
 mod gains;
+mod infer;
 mod model;
 mod rank;
 mod reproduce;
 mod robustness;
 mod sensitivity;
+mod simulate;
 mod sweep;
 
 use std::ffi::OsString;
@@ -61,6 +63,10 @@ enum Command {
     Rank(rank::RankArgs),
     /// Gains along a path through posture space: one DH angle of a posture varied.
     Sweep(sweep::SweepArgs),
+    /// Infer the muscle drive (with intervals) from recorded tremor: drive.csv for `rank --drive` and specs.
+    Infer(infer::InferArgs),
+    /// Write a plainly synthetic patient recording, simulated in the time domain (.mot or .csv).
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Runs a parsed command line.
@@ -76,6 +82,8 @@ pub fn run(cli: Cli, console: &mut Console) -> Result<Outcome> {
         Command::Screen(a) => design::screen_cmd(a, console),
         Command::Rank(a) => rank::run(a, console),
         Command::Sweep(a) => sweep::run(a, console),
+        Command::Infer(a) => infer::run(a, console),
+        Command::Simulate(a) => simulate::run(a, console),
     }
 }
 

@@ -19,7 +19,8 @@ use crate::report::{bar_chart, render_rows, Format, Provenance};
 pub struct RankArgs {
     #[command(flatten)]
     model: ModelArg,
-    /// Measured drive CSV (muscle,amplitude_mvc,phase_deg); default: uniform 0.1 MVC, random phases.
+    /// Drive CSV: measured (muscle,amplitude_mvc,phase_deg), or inferred (the drive.csv of `tremorplan infer`,
+    /// planned with independent phases); default: uniform 0.1 MVC, random phases.
     #[arg(long, value_name = "FILE")]
     drive: Option<PathBuf>,
     /// Postures: `all` or a list such as `1,3,5-7`.
@@ -48,14 +49,7 @@ pub fn run(args: RankArgs, console: &mut Console) -> Result<Outcome> {
     // Refused before any work if the folder holds something else.
     let folder = args.out.as_deref().map(|d| OutputDir::create(d, "rank")).transpose()?;
     let drive = match &args.drive {
-        Some(p) => {
-            let (amplitude, phase_rad) = crate::plan::spec::read_drive_csv(p)?;
-            Drive::Measured {
-                amplitude,
-                phase_rad,
-                file: p.clone(),
-            }
-        }
+        Some(p) => Drive::from_file(p)?,
         None => Drive::Uniform {
             amplitude: Vec50::repeat(0.1),
         },

@@ -163,6 +163,9 @@ fn whitening(s_ref: &DMatrix<Complex64>, k: f64) -> DMatrix<Complex64> {
     w * Complex64::new(k.powf(0.25), 0.0)
 }
 
+/// One bin's whitening, kept while its rows are built: (observation, bin, W G, W, W Ŝ Wᴴ).
+type BinCache = (usize, usize, DMatrix<Complex64>, DMatrix<Complex64>, DMatrix<Complex64>);
+
 /// Builds the whitened system for given shapes (`shapes[obs][bin]`, 1/Hz) and reference matrices of the
 /// noise model (`reference[obs][bin]`: measured or fitted S).
 pub(crate) fn build(
@@ -177,7 +180,7 @@ pub(crate) fn build(
     let mut unit = DMatrix::zeros(rows.len(), N_MUSCLES);
     let mut b = DVector::zeros(rows.len());
     // Per (observation, bin): the whitened transfer columns, noise directions and measurement.
-    let mut cache: Option<(usize, usize, DMatrix<Complex64>, DMatrix<Complex64>, DMatrix<Complex64>)> = None;
+    let mut cache: Option<BinCache> = None;
     for (r, row) in rows.iter().enumerate() {
         let o = &observations[row.obs];
         let s = shapes[row.obs][row.bin];

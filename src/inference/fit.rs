@@ -8,8 +8,9 @@ use serde::Serialize;
 
 use super::design::{self, Layout, RowKey, System};
 use super::identify::{self, AntagonistPair, Group};
-use super::observation::Observation;
-use super::solver::{bounded_least_squares, extreme_in_ball};
+use super::observation::{EstimateNoise, Observation, HANN_BIN_CORRELATION_FACTOR};
+use super::profile::{profile, Profiled};
+use super::solver::{bounded_least_squares, extreme_in_ball, no_equalities, Feasible};
 use super::{InferenceSettings, Prior};
 use crate::dof::{DOF_NAMES, MUSCLE_NAMES, N_MUSCLES};
 use crate::error::{Error, Result};
@@ -131,6 +132,8 @@ impl Inference {
 
 /// The whitened system reduced by QR, with its columns scaled to unit norm.
 struct Reduced {
+    /// The whitened design with unit columns.
+    a: DMatrix<f64>,
     r: DMatrix<f64>,
     y: DVector<f64>,
     /// ‖b‖² − ‖y‖²: the misfit no x can remove.
@@ -155,13 +158,14 @@ fn reduce(system: &System) -> Reduced {
         })
         .collect();
     let gram = a.transpose() * &a;
-    let qr = a.qr();
+    let qr = a.clone().qr();
     let r = qr.r();
     let mut y = system.b.clone();
     qr.q_tr_mul(&mut y);
     let y = y.rows(0, r.nrows()).into_owned();
     let perp2 = (system.b.norm_squared() - y.norm_squared()).max(0.0);
     Reduced {
+        a,
         r,
         y,
         perp2,
@@ -258,7 +262,15 @@ fn fit_rounds(
         let hi = upper_bounds(observations, layout, &reduced.norms, p_max);
         // The least-squares optimum has ‖R x − y‖ ≤ ‖y‖ (x = 0 is feasible), so ‖x‖ ≤ 2‖y‖ (see `cap`).
         let capped = cap(&hi, 2.0 * reduced.y.norm());
-        let (x, _) = bounded_least_squares(&reduced.r, &reduced.y, &capped, &zeros, &zeros)?;
+        let (x, _) = bounded_least_squares(
+            &reduced.r,
+            &reduced.y,
+            &zeros,
+            &capped,
+            &zeros,
+            &zeros,
+            &no_equalities(layout.n),
+        )?;
         if round + 1 == settings.iterations {
             return Ok(Rounds {
                 reduced,
@@ -271,8 +283,27 @@ fn fit_rounds(
         let p = unscale(&x, &reduced.norms);
         shapes = design::update_shapes(observations, rows, &system, &p, &shapes);
         reference = predicted_all(observations, g, layout, &shapes, &p, true);
+        floor_reference(observations, &mut reference);
     }
     unreachable!("settings.iterations ≥ 1 is validated")
+}
+
+/// The fraction of each DOF's measured PSD added to the diagonal of a fitted reference (see
+/// [`floor_reference`]).
+pub const REFERENCE_FLOOR: f64 = 0.02;
+
+/// Adds [`REFERENCE_FLOOR`] × the measured `Ŝ_ii` to the diagonal of each fitted reference. A fit may put a
+/// DOF's noise floor at 0 and explain it with few muscles, so the fitted S can be (nearly) singular; its
+/// whitening would then weight the measured noise in the null direction a million times over. No entry is
+/// taken as known better than 2 % of its measured power.
+fn floor_reference(observations: &[Observation], reference: &mut [Vec<DMatrix<Complex64>>]) {
+    for (o, set) in observations.iter().zip(reference.iter_mut()) {
+        for (s, m) in set.iter_mut().zip(&o.measured) {
+            for i in 0..o.channels() {
+                s[(i, i)] += Complex64::new(REFERENCE_FLOOR * m[(i, i)].re.max(0.0), 0.0);
+            }
+        }
+    }
 }
 
 fn chi2(reduced: &Reduced, x: &[f64]) -> f64 {
@@ -293,28 +324,117 @@ fn point_estimate(rounds: &Rounds, prior: Prior, hi: &[f64]) -> Result<Vec<f64>>
         Prior::Ridge => (on_muscles(1.0), on_muscles(0.0)),
         Prior::Sparse => (on_muscles(0.0), on_muscles(1.0)),
     };
-    Ok(bounded_least_squares(&rounds.reduced.r, &rounds.reduced.y, hi, &ridge, &l1)?.0)
+    Ok(bounded_least_squares(
+        &rounds.reduced.r,
+        &rounds.reduced.y,
+        &vec![0.0; n],
+        hi,
+        &ridge,
+        &l1,
+        &no_equalities(n),
+    )?
+    .0)
 }
 
-/// The smallest and largest of `Σ_{j ∈ set} P_j` within the radius (powers, MVC²).
-fn power_interval(rounds: &Rounds, radius: f64, hi: &[f64], set: &[usize]) -> Result<(f64, f64)> {
-    let mut c = vec![0.0; rounds.x.len()];
+/// The smallest and largest of `Σ_{j ∈ set} P_j` within the radius (powers, MVC²), the shape profiled.
+///
+/// The interval always holds the reported fit (`x_fit`, the rounds' solution): the profiled problem is the
+/// fit's linearization, exact at the fit.
+fn power_interval(profiled: &Profiled, x_fit: &[f64], norms: &[f64], radius: f64, set: &[usize]) -> Result<(f64, f64)> {
+    let mut c = vec![0.0; profiled.x.len()];
     for &j in set {
-        c[j] = 1.0 / rounds.reduced.norms[j];
+        c[j] = 1.0 / norms[j];
     }
-    let at_fit: f64 = set.iter().map(|&j| rounds.x[j] * c[j]).sum();
-    // The box's lower corner is feasible whenever the fit has these powers at 0.
-    let lo = if at_fit == 0.0 {
+    let at_min: f64 = set.iter().map(|&j| profiled.x[j] * c[j]).sum();
+    let at_fit: f64 = set.iter().map(|&j| x_fit[j] * c[j]).sum();
+    let (r, y) = (&profiled.r, &profiled.y);
+    let feasible = Feasible {
+        lo: &profiled.lo,
+        hi: &profiled.hi,
+        eq: &profiled.eq,
+    };
+    // The box's lower face is feasible whenever the least-squares solution has these powers at 0.
+    let low = if at_min == 0.0 {
         0.0
     } else {
-        extreme_in_ball(&rounds.reduced.r, &rounds.reduced.y, radius, &c, false, hi)?.min(at_fit)
+        extreme_in_ball(r, y, radius, &c, false, feasible)?.min(at_fit)
     };
-    let hi = extreme_in_ball(&rounds.reduced.r, &rounds.reduced.y, radius, &c, true, hi)?.max(at_fit);
-    Ok((lo.max(0.0), hi))
+    let high = extreme_in_ball(r, y, radius, &c, true, feasible)?.max(at_fit);
+    Ok((low.max(0.0), high))
 }
 
+/// Amplitudes below this (MVC) are reported as 0: an interior-point solver stops a hair inside a bound
+/// (Clarabel's relative tolerance is 1e-8 of the problem's scale), and 1e-4 MVC is far below any drive a
+/// recording can show.
+pub const ZERO_AMPLITUDE_MVC: f64 = 1e-4;
+
 fn amplitude(power: f64) -> f64 {
-    (2.0 * power.max(0.0)).sqrt()
+    let a = (2.0 * power.max(0.0)).sqrt();
+    if a < ZERO_AMPLITUDE_MVC {
+        0.0
+    } else {
+        a
+    }
+}
+
+/// The fit's statistics: χ²_min of the profiled problem, degrees of freedom, reduced χ², Δχ² and the radius
+/// of the intervals' ball.
+struct Thresholds {
+    chi2_min: f64,
+    dof: usize,
+    reduced_chi2: f64,
+    threshold: f64,
+    radius: f64,
+}
+
+fn thresholds(
+    observations: &[Observation],
+    rows: usize,
+    layout: &Layout,
+    profiled: &Profiled,
+    settings: &InferenceSettings,
+) -> Thresholds {
+    let chi2_min = profiled.chi2(&profiled.x);
+    let shape_params: usize = observations
+        .iter()
+        .filter(|o| o.channels() >= 2 && o.has_phases)
+        .map(|o| o.frequencies_hz.len())
+        .sum();
+    let dof = rows.saturating_sub(layout.n + shape_params);
+    let reduced_chi2 = if dof > 0 { chi2_min / dof as f64 } else { 1.0 };
+    // Welch bins are correlated (see HANN_BIN_CORRELATION_FACTOR); a summary's single bin is not.
+    let bins_factor = if observations
+        .iter()
+        .any(|o| matches!(o.noise, EstimateNoise::Welch { .. }))
+    {
+        HANN_BIN_CORRELATION_FACTOR
+    } else {
+        1.0
+    };
+    let threshold = settings.chi2_quantile() * reduced_chi2.max(1.0) * bins_factor;
+    let radius = ((chi2_min - profiled.perp2).max(0.0) + threshold).sqrt();
+    Thresholds {
+        chi2_min,
+        dof,
+        reduced_chi2,
+        threshold,
+        radius,
+    }
+}
+
+/// The fitted amplitudes alone (MVC, model order): the fit's rounds without intervals, groups or the per-recording
+/// report (the baseline of the inference benchmark).
+pub fn fit_amplitudes(model: &Model, observations: &[Observation], settings: &InferenceSettings) -> Result<Vec<f64>> {
+    settings.validate()?;
+    check_observations(observations)?;
+    let g = design::transfer_columns(model, observations)?;
+    let rows = design::rows(observations);
+    let layout = Layout::new(observations);
+    let rounds = fit_rounds(observations, &g, &rows, &layout, settings)?;
+    Ok(unscale(&rounds.x, &rounds.reduced.norms)[..N_MUSCLES]
+        .iter()
+        .map(|p| amplitude(*p))
+        .collect())
 }
 
 /// Infers the drive of the 50 muscles from one or more observations fitted jointly with one drive (see the
@@ -326,48 +446,38 @@ pub fn infer(model: &Model, observations: &[Observation], settings: &InferenceSe
     let rows = design::rows(observations);
     let layout = Layout::new(observations);
     let rounds = fit_rounds(observations, &g, &rows, &layout, settings)?;
-    let chi2_min = chi2(&rounds.reduced, &rounds.x);
-    let shape_params: usize = observations
-        .iter()
-        .filter(|o| o.channels() >= 2 && o.has_phases)
-        .map(|o| o.frequencies_hz.len())
-        .sum();
-    let free = layout.n + shape_params;
-    let dof = rows.len().saturating_sub(free);
-    let reduced_chi2 = if dof > 0 { chi2_min / dof as f64 } else { 1.0 };
-    let threshold = settings.chi2_quantile() * reduced_chi2.max(1.0);
-    let radius = ((&rounds.reduced.r * DVector::from_column_slice(&rounds.x) - &rounds.reduced.y).norm_squared()
-        + threshold)
-        .sqrt();
-    let capped = cap(&rounds.hi, rounds.reduced.y.norm() + radius);
+    let norms = &rounds.reduced.norms;
+    // Generous: the shape's free columns void the bound of `cap` (see there); the physical bounds stay.
+    let profiled_hi = cap(&rounds.hi, 20.0 * rounds.reduced.y.norm());
+    let p_fit = unscale(&rounds.x, norms);
+    let profiled = profile(
+        observations,
+        &rows,
+        &rounds.system,
+        &rounds.reduced.a,
+        &p_fit,
+        &rounds.shapes,
+        &profiled_hi,
+    )?;
+    let t = thresholds(observations, rows.len(), &layout, &profiled, settings);
+    let capped = cap(&rounds.hi, rounds.reduced.y.norm() + t.radius);
     let x_point = point_estimate(&rounds, settings.prior, &capped)?;
     let intervals: Vec<(f64, f64)> = (0..N_MUSCLES)
         .into_par_iter()
-        .map(|j| power_interval(&rounds, radius, &capped, &[j]))
+        .map(|j| power_interval(&profiled, &rounds.x, norms, t.radius, &[j]))
         .collect::<Result<_>>()?;
     let observable: Vec<bool> = (0..N_MUSCLES).map(|j| rounds.system.a.column(j).norm() > 0.0).collect();
     let group_sets = identify::groups(&rounds.reduced.gram, &observable, settings.group_cosine);
     let group_intervals: Vec<(f64, f64)> = group_sets
         .par_iter()
-        .map(|set| power_interval(&rounds, radius, &capped, set))
+        .map(|set| power_interval(&profiled, &rounds.x, norms, t.radius, set))
         .collect::<Result<_>>()?;
-    let p_point = unscale(&x_point, &rounds.reduced.norms);
-    let p_max = 0.5 * settings.max_amplitude_mvc * settings.max_amplitude_mvc;
-    let groups: Vec<Group> = group_sets
-        .iter()
-        .zip(&group_intervals)
-        .map(|(set, &(lo, hi))| Group {
-            muscles: set.iter().map(|&j| MUSCLE_NAMES[j].to_string()).collect(),
-            indices: set.clone(),
-            min_cosine: identify::min_cosine(&rounds.reduced.gram, set),
-            combined_mvc: amplitude(set.iter().map(|&j| p_point[j]).sum()),
-            combined_min_mvc: amplitude(lo),
-            combined_max_mvc: amplitude(hi),
-        })
-        .collect();
+    let p_point = unscale(&x_point, norms);
+    let groups = make_groups(&group_sets, &group_intervals, &rounds.reduced.gram, &p_point);
     let antagonists = antagonist_pairs(&g, &groups, settings.group_cosine);
     let recordings = recording_fits(observations, &g, &rows, &layout, &rounds, &p_point);
     let shares = power_shares(observations, &g, &rounds.shapes, &p_point);
+    let p_max = 0.5 * settings.max_amplitude_mvc * settings.max_amplitude_mvc;
     let muscles = (0..N_MUSCLES)
         .map(|j| MuscleEstimate {
             muscle: MUSCLE_NAMES[j].to_string(),
@@ -384,10 +494,10 @@ pub fn infer(model: &Model, observations: &[Observation], settings: &InferenceSe
         groups,
         antagonists,
         recordings,
-        chi2_min,
-        degrees_of_freedom: dof,
-        reduced_chi2,
-        threshold,
+        chi2_min: t.chi2_min,
+        degrees_of_freedom: t.dof,
+        reduced_chi2: t.reduced_chi2,
+        threshold: t.threshold,
         confidence: settings.confidence,
         prior: settings.prior,
         data_rows: rows.len(),
@@ -395,6 +505,20 @@ pub fn infer(model: &Model, observations: &[Observation], settings: &InferenceSe
     };
     crate::finite::ensure_finite(&inference, "the inferred drive")?;
     Ok(inference)
+}
+
+fn make_groups(sets: &[Vec<usize>], intervals: &[(f64, f64)], gram: &DMatrix<f64>, p: &[f64]) -> Vec<Group> {
+    sets.iter()
+        .zip(intervals)
+        .map(|(set, &(lo, hi))| Group {
+            muscles: set.iter().map(|&j| MUSCLE_NAMES[j].to_string()).collect(),
+            indices: set.clone(),
+            min_cosine: identify::min_cosine(gram, set),
+            combined_mvc: amplitude(set.iter().map(|&j| p[j]).sum()),
+            combined_min_mvc: amplitude(lo),
+            combined_max_mvc: amplitude(hi),
+        })
+        .collect()
 }
 
 fn check_observations(observations: &[Observation]) -> Result<()> {
@@ -412,6 +536,10 @@ fn check_observations(observations: &[Observation]) -> Result<()> {
     Ok(())
 }
 
+/// A group's drive matters (its antagonist pairs are reported as a warning) when the recordings require at
+/// least this combined amplitude (MVC).
+pub const MATTERS_MVC: f64 = 0.005;
+
 fn antagonist_pairs(g: &[Vec<DMatrix<Complex64>>], groups: &[Group], threshold: f64) -> Vec<AntagonistPair> {
     let mut out = Vec::new();
     for group in groups {
@@ -423,7 +551,7 @@ fn antagonist_pairs(g: &[Vec<DMatrix<Complex64>>], groups: &[Group], threshold: 
                         a: MUSCLE_NAMES[j].to_string(),
                         b: MUSCLE_NAMES[k].to_string(),
                         correlation,
-                        matters: group.combined_min_mvc > 0.0,
+                        matters: group.combined_min_mvc >= MATTERS_MVC,
                     });
                 }
             }

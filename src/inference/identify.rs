@@ -35,8 +35,9 @@ pub struct AntagonistPair {
     pub b: String,
     /// `Re Σ g_aᴴ g_b / (‖g_a‖ ‖g_b‖)` over every bin and recording, in [−1, 0).
     pub correlation: f64,
-    /// True when the recordings say the pair drives tremor (its group's combined amplitude is bounded
-    /// away from 0): then choosing the wrong one of the two would miss the tremor's source.
+    /// True when the recordings say the pair drives tremor (its group's combined amplitude is at least
+    /// [`super::fit::MATTERS_MVC`] at the interval's lower end): then choosing the wrong one of the two would
+    /// miss the tremor's source.
     pub matters: bool,
 }
 

@@ -19,7 +19,7 @@
 //! spectral shape in recording r, normalized to `Σ_m s_r(f_m) Δf = 1` over the band's bins. The shape is
 //! estimated from the data: first as `tr Ŝ(f) / Σ_ij |g_ij(f)|²` (the measured peak, with the model's gain
 //! divided out), then by alternating a per-bin least-squares update of `s_r` with the fit of P
-//! ([`InferenceSettings::iterations`] rounds). The intervals are conditional on the final shape.
+//! ([`InferenceSettings::iterations`] rounds).
 //!
 //! **Sensor noise.** `n_i ≥ 0` is a white noise floor (rad²/Hz) per DOF and recording on the diagonal only:
 //! independent sensors add no cross-spectrum. Without it the fit would explain the sensor's noise with
@@ -41,10 +41,15 @@
 //! choose among near-equivalent fits ([`Prior`]); they never enter the intervals.
 //!
 //! **Intervals.** For every muscle, the smallest and the largest `P_j` with `χ² ≤ χ²_min + Δ`, two SOCPs,
-//! where `Δ = χ²₁(confidence) · max(1, χ²_min / ν)`: the profile-likelihood threshold of one parameter
+//! where `Δ = χ²₁(confidence) · max(1, χ²_min / ν) · 1.944`: the profile-likelihood threshold of one parameter
 //! (6.63 at the default 99 %), inflated by the reduced χ² when the fit is worse than the noise model says
-//! (ν = data − fitted parameters, the shape's bins included). A summary CSV gives only powers: its rows are
-//! the diagonal at the peak with a stated relative uncertainty ([`SUMMARY_RELATIVE_SD`]), and no phases.
+//! (ν = data − fitted parameters, the shape's bins included), and by the correlation of neighbouring Welch
+//! bins, which the row-by-row χ² treats as independent ([`observation::HANN_BIN_CORRELATION_FACTOR`]). The
+//! tremor shape is profiled out to first order: the programs range over the powers, the noise floors and a
+//! change of the shape in every bin (the fit's linearization in the shape, which keeps it a non-negative
+//! density of unit mass), so that a muscle's interval is not conditional on the shape that suits the best
+//! fit. A summary CSV gives only powers: its rows are the diagonal at the peak with a stated relative
+//! uncertainty ([`SUMMARY_RELATIVE_SD`]), and no phases.
 //!
 //! **What the recording cannot tell.** Muscles whose whitened design columns are nearly collinear
 //! (cosine ≥ [`InferenceSettings::group_cosine`]) form identifiability groups, reported with the interval of
@@ -79,15 +84,18 @@ mod design;
 pub mod drive_file;
 mod fit;
 mod identify;
-mod observation;
+pub mod observation;
 pub mod posture;
+mod profile;
 pub mod simulate;
 mod solver;
 
 use serde::Serialize;
 
 pub use drive_file::{read_inferred_drive, InferredDrive};
-pub use fit::{infer, Inference, MuscleEstimate, RecordingFit};
+pub use fit::{
+    fit_amplitudes, infer, CoherencePair, Inference, MuscleEstimate, RecordingFit, MATTERS_MVC, ZERO_AMPLITUDE_MVC,
+};
 pub use identify::{AntagonistPair, Group};
 pub use observation::{Observation, SUMMARY_RELATIVE_SD};
 
@@ -234,7 +242,7 @@ fn normal_quantile(p: f64) -> f64 {
         -3.969683028665376e1,
         2.209460984245205e2,
         -2.759285104469687e2,
-        1.383577518672690e2,
+        1.38357751867269e2,
         -3.066479806614716e1,
         2.506628277459239,
     ];

@@ -14,6 +14,14 @@ use crate::recording::{Quantity, TremorSummary};
 /// the variance of a Welch estimate is that of `K / (1 + 2 ρ² (K − 1)/K)` independent segments.
 pub const HANN_OVERLAP_CORRELATION: f64 = 0.1667;
 
+/// The variance inflation of a smooth sum over the bins of a Hann-windowed Welch estimate: adjacent bins are
+/// not independent. The DFT values of one Hann-windowed segment at bins k apart correlate by
+/// `ρ_k = Σ w_n² e^{−2πikn/N} / Σ w_n²`: ρ₁ = −2/3, ρ₂ = 1/6, 0 beyond (w² = ¼(3/2 − 2 cos θ + ½ cos 2θ)), so the
+/// power estimates correlate by |ρ_k|² = 4/9 and 1/36, and a quantity spread smoothly over many bins (a
+/// muscle's contribution) is known `1 + 2(4/9 + 1/36) = 1.944` times less well than independent bins would
+/// say. The intervals' threshold is multiplied by it; the χ² of the fit (row by row) is not.
+pub const HANN_BIN_CORRELATION_FACTOR: f64 = 1.0 + 2.0 * (4.0 / 9.0 + 1.0 / 36.0);
+
 /// The relative standard deviation taken for a summary's band power (a per-DOF RMS known to ±5 %, so its
 /// power to ±10 %): such systems report no segment count from which to derive it.
 pub const SUMMARY_RELATIVE_SD: f64 = 0.1;

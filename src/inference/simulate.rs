@@ -309,7 +309,7 @@ fn integrate(
         .collect();
     let nu = drives.len();
     let (mut x, mut next) = (vec![0.0; ns], vec![0.0; ns]);
-    let mut q = vec![Vec::with_capacity(samples); N_DOF];
+    let mut q: Vec<Vec<f64>> = (0..N_DOF).map(|_| Vec::with_capacity(samples)).collect();
     let mut u = vec![0.0; nu];
     for step in 0..(warm + samples) * substeps {
         for (k, d) in drives.iter().enumerate() {

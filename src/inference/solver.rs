@@ -28,16 +28,36 @@ fn csc(m: &DMatrix<f64>, upper: bool) -> CscMatrix<f64> {
     CscMatrix::new(rows, cols, colptr, rowval, nzval)
 }
 
-/// The bound rows `0 ≤ x ≤ hi` as (A, b): `−x + s = 0` and `x + s = hi`, s ≥ 0.
-fn bound_rows(n: usize, hi: &[f64]) -> (DMatrix<f64>, Vec<f64>) {
-    let mut a = DMatrix::zeros(2 * n, n);
-    let mut b = vec![0.0; 2 * n];
-    for i in 0..n {
-        a[(i, i)] = -1.0;
-        a[(n + i, i)] = 1.0;
-        b[n + i] = hi[i];
+/// The constraint rows of a problem in `n` variables: first the equalities `eq x = 0` (a zero cone), then the
+/// bounds `lo_i ≤ x_i ≤ hi_i` of the first `hi.len()` variables (`−x + s = −lo`, `x + s = hi`, s ≥ 0); the
+/// remaining variables are free.
+fn constraint_rows(
+    n: usize,
+    lo: &[f64],
+    hi: &[f64],
+    eq: &DMatrix<f64>,
+) -> (DMatrix<f64>, Vec<f64>, Vec<SupportedConeT<f64>>) {
+    let (k, nb) = (eq.nrows(), hi.len());
+    let mut a = DMatrix::zeros(k + 2 * nb, n);
+    let mut b = vec![0.0; k + 2 * nb];
+    a.rows_mut(0, k).copy_from(eq);
+    for i in 0..nb {
+        a[(k + i, i)] = -1.0;
+        b[k + i] = -lo[i];
+        a[(k + nb + i, i)] = 1.0;
+        b[k + nb + i] = hi[i];
     }
-    (a, b)
+    let mut cones = Vec::new();
+    if k > 0 {
+        cones.push(SupportedConeT::ZeroConeT(k));
+    }
+    cones.push(SupportedConeT::NonnegativeConeT(2 * nb));
+    (a, b, cones)
+}
+
+/// No equality constraints on `n` variables.
+pub(crate) fn no_equalities(n: usize) -> DMatrix<f64> {
+    DMatrix::zeros(0, n)
 }
 
 fn run(
@@ -64,52 +84,102 @@ fn run(
     Ok((solver.solution.x.clone(), status))
 }
 
-/// `min ½‖R x − y‖² + Σ_i (½ ridge_i x_i² + l1_i x_i)` subject to `0 ≤ x ≤ hi`.
+/// The scale of a problem's data: ‖y‖, or 1 for y = 0.
+fn scale_of(y: &DVector<f64>) -> f64 {
+    let n = y.norm();
+    if n > 0.0 && n.is_finite() {
+        n
+    } else {
+        1.0
+    }
+}
+
+/// `min ½‖R x − y‖² + Σ_i (½ ridge_i x_i² + l1_i x_i)` subject to `lo_i ≤ x_i ≤ hi_i` for the first
+/// `hi.len()` variables (the others free) and `eq x = 0`.
 pub(crate) fn bounded_least_squares(
     r: &DMatrix<f64>,
     y: &DVector<f64>,
+    lo: &[f64],
     hi: &[f64],
     ridge: &[f64],
     l1: &[f64],
+    eq: &DMatrix<f64>,
 ) -> Result<(Vec<f64>, SolverStatus)> {
     let n = r.ncols();
+    // Solved for x / σ with σ = ‖y‖, so that Clarabel sees data of order 1 (the objective is ½σ² times the
+    // scaled one; the ridge keeps its weight, the L1 term is divided by σ).
+    let sigma = scale_of(y);
     let mut p = r.transpose() * r;
     for i in 0..n {
         p[(i, i)] += ridge[i];
     }
-    let q: Vec<f64> = (r.transpose() * y).iter().zip(l1).map(|(v, l)| l - v).collect();
-    let (a, b) = bound_rows(n, hi);
-    let (x, status) = run(&p, &q, &a, &b, &[SupportedConeT::NonnegativeConeT(2 * n)])?;
-    // Interior-point solutions sit a hair inside the bounds; clamp so that exact zeros read as zeros.
-    Ok((x.iter().zip(hi).map(|(v, h)| v.clamp(0.0, *h)).collect(), status))
+    let q: Vec<f64> = (r.transpose() * y)
+        .iter()
+        .zip(l1)
+        .map(|(v, l)| (l - v) / sigma)
+        .collect();
+    let scaled_lo: Vec<f64> = lo.iter().map(|h| h / sigma).collect();
+    let scaled_hi: Vec<f64> = hi.iter().map(|h| h / sigma).collect();
+    let (a, b, cones) = constraint_rows(n, &scaled_lo, &scaled_hi, eq);
+    let (x, status) = run(&p, &q, &a, &b, &cones)?;
+    Ok((unscale_solution(&x, sigma, lo, hi), status))
 }
 
-/// The smallest (or, with `maximize`, the largest) `c·x` subject to `‖R x − y‖ ≤ radius` and `0 ≤ x ≤ hi`.
+/// `σ x`, the bounded variables clamped into their box: interior-point solutions sit a hair inside the
+/// bounds, and clamping makes exact zeros read as zeros.
+fn unscale_solution(x: &[f64], sigma: f64, lo: &[f64], hi: &[f64]) -> Vec<f64> {
+    x.iter()
+        .enumerate()
+        .map(|(i, v)| match hi.get(i) {
+            Some(h) => (v * sigma).clamp(lo[i], *h),
+            None => v * sigma,
+        })
+        .collect()
+}
+
+/// The linear constraints of a problem: `lo_i ≤ x_i ≤ hi_i` for the first `hi.len()` variables (the others
+/// free) and `eq x = 0`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Feasible<'a> {
+    pub lo: &'a [f64],
+    pub hi: &'a [f64],
+    pub eq: &'a DMatrix<f64>,
+}
+
+/// The smallest (or, with `maximize`, the largest) `c·x` subject to `‖R x − y‖ ≤ radius` and the
+/// constraints.
 pub(crate) fn extreme_in_ball(
     r: &DMatrix<f64>,
     y: &DVector<f64>,
     radius: f64,
     c: &[f64],
     maximize: bool,
-    hi: &[f64],
+    feasible: Feasible,
 ) -> Result<f64> {
+    let Feasible { lo, hi, eq } = feasible;
     let n = r.ncols();
     let sign = if maximize { -1.0 } else { 1.0 };
-    let q: Vec<f64> = c.iter().map(|v| sign * v).collect();
-    let (bounds, mut b) = bound_rows(n, hi);
+    // In units of σ = ‖y‖ (see `bounded_least_squares`); c is scaled to unit norm (the optimum does not move).
+    let sigma = scale_of(y);
+    let c_norm = c.iter().map(|v| v * v).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+    let q: Vec<f64> = c.iter().map(|v| sign * v / c_norm).collect();
+    let scaled_lo: Vec<f64> = lo.iter().map(|h| h / sigma).collect();
+    let scaled_hi: Vec<f64> = hi.iter().map(|h| h / sigma).collect();
+    let (linear, mut b, mut cones) = constraint_rows(n, &scaled_lo, &scaled_hi, eq);
     // SOC rows: s_0 = radius, s_k = y_k − (R x)_k, so that ‖y − R x‖ ≤ radius.
-    let m = r.nrows();
-    let mut a = DMatrix::zeros(2 * n + 1 + m, n);
-    a.rows_mut(0, 2 * n).copy_from(&bounds);
-    a.rows_mut(2 * n + 1, m).copy_from(r);
-    b.push(radius);
-    b.extend(y.iter());
-    let cones = [
-        SupportedConeT::NonnegativeConeT(2 * n),
-        SupportedConeT::SecondOrderConeT(m + 1),
-    ];
+    let (m, l) = (r.nrows(), linear.nrows());
+    let mut a = DMatrix::zeros(l + 1 + m, n);
+    a.rows_mut(0, l).copy_from(&linear);
+    a.rows_mut(l + 1, m).copy_from(r);
+    b.push(radius / sigma);
+    b.extend(y.iter().map(|v| v / sigma));
+    cones.push(SupportedConeT::SecondOrderConeT(m + 1));
     let (x, _) = run(&DMatrix::zeros(n, n), &q, &a, &b, &cones)?;
-    Ok(x.iter().zip(hi).zip(c).map(|((v, h), w)| v.clamp(0.0, *h) * w).sum())
+    Ok(unscale_solution(&x, sigma, lo, hi)
+        .iter()
+        .zip(c)
+        .map(|(v, w)| v * w)
+        .sum())
 }
 
 #[cfg(test)]
@@ -121,12 +191,37 @@ mod tests {
         // min ½‖x − (1, −1)‖² on 0 ≤ x ≤ 2: x = (1, 0).
         let r = DMatrix::identity(2, 2);
         let y = DVector::from_vec(vec![1.0, -1.0]);
-        let (x, _) = bounded_least_squares(&r, &y, &[2.0, 2.0], &[0.0; 2], &[0.0; 2]).unwrap();
+        let (x, _) =
+            bounded_least_squares(&r, &y, &[0.0; 2], &[2.0, 2.0], &[0.0; 2], &[0.0; 2], &no_equalities(2)).unwrap();
         assert!((x[0] - 1.0).abs() < 1e-6 && x[1].abs() < 1e-6, "{x:?}");
-        // Within ‖x − (1, −1)‖ ≤ 1.5: x_0 spans [1 − √(1.5² − 1), 1 + √(1.5² − 1)] at x_1 = 0.
-        let half = (1.5f64 * 1.5 - 1.0).sqrt();
-        let lo = extreme_in_ball(&r, &y, 1.5, &[1.0, 0.0], false, &[2.0, 2.0]).unwrap();
-        let hi = extreme_in_ball(&r, &y, 1.5, &[1.0, 0.0], true, &[2.0, 2.0]).unwrap();
+        // Within ‖x − (1, −1)‖ ≤ 1.2: x_0 spans [1 − √(1.2² − 1), 1 + √(1.2² − 1)] at x_1 = 0, inside the box.
+        let half = (1.2f64 * 1.2 - 1.0).sqrt();
+        let lo = extreme_in_ball(
+            &r,
+            &y,
+            1.2,
+            &[1.0, 0.0],
+            false,
+            Feasible {
+                lo: &[0.0; 2],
+                hi: &[2.0, 2.0],
+                eq: &no_equalities(2),
+            },
+        )
+        .unwrap();
+        let hi = extreme_in_ball(
+            &r,
+            &y,
+            1.2,
+            &[1.0, 0.0],
+            true,
+            Feasible {
+                lo: &[0.0; 2],
+                hi: &[2.0, 2.0],
+                eq: &no_equalities(2),
+            },
+        )
+        .unwrap();
         assert!(
             (lo - (1.0 - half)).abs() < 1e-5 && (hi - (1.0 + half)).abs() < 1e-5,
             "{lo} {hi}"

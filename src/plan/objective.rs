@@ -33,7 +33,8 @@ pub struct Term {
 pub fn residual(drive: &Drive, sqrt_w: f64, y: &[Complex64], scale: &Vec50) -> Vec<f64> {
     let a = drive.amplitude();
     match drive {
-        Drive::Uniform { .. } => {
+        // Independent random phases: each muscle's part is its own pair of rows.
+        Drive::Uniform { .. } | Drive::Inferred { .. } => {
             let mut r = Vec::with_capacity(2 * N_MUSCLES);
             for j in 0..N_MUSCLES {
                 let v = y[j] * (a[j] * scale[j] * sqrt_w);
@@ -56,7 +57,7 @@ pub fn residual(drive: &Drive, sqrt_w: f64, y: &[Complex64], scale: &Vec50) -> V
 pub fn residual_derivative(drive: &Drive, sqrt_w: f64, y: &[Complex64], dy: &[Complex64], scale: &Vec50) -> Vec<f64> {
     let a = drive.amplitude();
     match drive {
-        Drive::Uniform { .. } | Drive::Measured { .. } => residual(drive, sqrt_w, dy, scale),
+        Drive::Uniform { .. } | Drive::Inferred { .. } | Drive::Measured { .. } => residual(drive, sqrt_w, dy, scale),
         Drive::WorstCase { .. } => {
             let mut d = 0.0;
             for j in 0..N_MUSCLES {

@@ -204,9 +204,9 @@ impl<'a> Problem<'a> {
             )));
         }
         if phi <= 0.0 {
-            let location = match &self.spec.scenario.drive {
-                super::spec::Drive::Measured { file, .. } => Location::file(file.display().to_string()),
-                _ => Location::file(self.spec.path.display().to_string()),
+            let location = match self.spec.scenario.drive.file() {
+                Some(file) => Location::file(file.display().to_string()),
+                None => Location::file(self.spec.path.display().to_string()),
             };
             return Err(Error::Invalid {
                 location,

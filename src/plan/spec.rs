@@ -137,6 +137,20 @@ pub enum Drive {
         /// Amplitude per muscle (MVC fraction).
         amplitude: Vec50,
     },
+    /// A drive inferred from recorded tremor (`tremorplan infer`'s drive.csv): its fitted amplitudes, phases
+    /// unknown and independent, as [`Drive::Uniform`]: E|q_i|² = Σ_j |G_ij|² a_j².
+    Inferred {
+        /// Fitted amplitude per muscle (MVC fraction).
+        amplitude: Vec50,
+        /// Smallest amplitudes consistent with the recordings (MVC).
+        amplitude_min: Vec50,
+        /// Largest amplitudes consistent with the recordings (MVC).
+        amplitude_max: Vec50,
+        /// The drive file.
+        file: PathBuf,
+        /// The recordings it was inferred from (the file's `# recording:` lines).
+        recordings: Vec<String>,
+    },
 }
 
 impl Drive {
@@ -146,15 +160,55 @@ impl Drive {
             Drive::Uniform { .. } => "uniform",
             Drive::Measured { .. } => "measured",
             Drive::WorstCase { .. } => "worst-case",
+            Drive::Inferred { .. } => "inferred",
         }
     }
 
     /// Amplitudes (MVC).
     pub fn amplitude(&self) -> &Vec50 {
         match self {
-            Drive::Uniform { amplitude } | Drive::WorstCase { amplitude } | Drive::Measured { amplitude, .. } => {
-                amplitude
-            }
+            Drive::Uniform { amplitude }
+            | Drive::WorstCase { amplitude }
+            | Drive::Measured { amplitude, .. }
+            | Drive::Inferred { amplitude, .. } => amplitude,
+        }
+    }
+
+    /// The drive of an inferred drive file (see [`crate::inference::drive_file`]).
+    pub fn inferred(d: crate::inference::InferredDrive) -> Drive {
+        Drive::Inferred {
+            amplitude: d.amplitude,
+            amplitude_min: d.amplitude_min,
+            amplitude_max: d.amplitude_max,
+            file: d.file,
+            recordings: d.recordings,
+        }
+    }
+
+    /// The file a measured or inferred drive came from.
+    pub fn file(&self) -> Option<&Path> {
+        match self {
+            Drive::Measured { file, .. } | Drive::Inferred { file, .. } => Some(file),
+            _ => None,
+        }
+    }
+
+    /// Reads a drive file for `rank --drive` and specs: the inferred format (`tremorplan infer`'s drive.csv,
+    /// header `muscle,amplitude_mvc,amplitude_min_mvc,amplitude_max_mvc,...`) or a measured drive
+    /// (`muscle,amplitude_mvc,phase_deg`), told apart by the header.
+    pub fn from_file(path: &Path) -> Result<Drive> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        if crate::inference::drive_file::is_inferred_format(&text) {
+            Ok(Drive::inferred(crate::inference::drive_file::parse_inferred_drive(
+                &text, path,
+            )?))
+        } else {
+            let (amplitude, phase_rad) = read_drive_csv(path)?;
+            Ok(Drive::Measured {
+                amplitude,
+                phase_rad,
+                file: path.to_path_buf(),
+            })
         }
     }
 }
@@ -700,23 +754,43 @@ fn parse_drive(ctx: &Ctx, s: Option<&RawScenario>, base_dir: &Path) -> Result<Dr
                 file: p,
             }
         }
+        "inferred" => {
+            let f = drive_file.ok_or_else(|| {
+                ctx.invalid(
+                    drive_name.expect("named"),
+                    "drive = \"inferred\" needs drive_file (the drive.csv of `tremorplan infer`)",
+                )
+            })?;
+            let p = base_dir.join(f.get_ref());
+            let d = crate::inference::read_inferred_drive(&p).map_err(|e| match e {
+                Error::Io { source, .. } => ctx.invalid(f, format!("cannot read drive file {}: {source}", p.display())),
+                other => other,
+            })?;
+            Drive::inferred(d)
+        }
         other => {
             return Err(Error::unknown(
                 "drive model",
                 other,
-                ["uniform", "measured", "worst-case"],
+                ["uniform", "measured", "worst-case", "inferred"],
                 drive_name.map(|d| ctx.loc(d)),
             ))
         }
     };
-    if !matches!(drive, Drive::Measured { .. }) {
+    if drive.file().is_none() {
         if let Some(f) = drive_file {
-            return Err(ctx.invalid(f, "drive_file is only used with drive = \"measured\""));
+            return Err(ctx.invalid(
+                f,
+                "drive_file is only used with drive = \"measured\" or drive = \"inferred\"",
+            ));
         }
     } else if let Some(a) = s.and_then(|s| s.amplitude_mvc.as_ref()) {
         return Err(ctx.invalid(
             a,
-            "amplitude_mvc is not used with drive = \"measured\" (amplitudes come from drive_file)",
+            format!(
+                "amplitude_mvc is not used with drive = \"{}\" (amplitudes come from drive_file)",
+                drive.name()
+            ),
         ));
     }
     Ok(drive)

@@ -43,6 +43,7 @@
 pub mod dh;
 pub mod read;
 pub mod spectrum;
+pub mod write;
 
 use serde::Serialize;
 

@@ -141,12 +141,12 @@ fn unit_of(stage: Stage) -> &'static str {
 pub fn write_plan<S: Serialize>(folder: &mut OutputDir, outputs: PlanOutputs<S>) -> Result<()> {
     let problem = outputs.problem;
     let spec = problem.spec;
-    let drive_file = match &spec.scenario.drive {
-        Drive::Measured { file, .. } => {
+    let drive_file = match spec.scenario.drive.file() {
+        Some(file) => {
             let bytes = std::fs::read(file).map_err(|e| crate::error::Error::io(file, e))?;
             Some((file.display().to_string(), sha256_hex(&bytes)))
         }
-        _ => None,
+        None => None,
     };
     let comparison = outputs.comparison;
     let md = report_markdown(&outputs);
@@ -175,7 +175,8 @@ fn scenario_json(problem: &Problem) -> serde_json::Value {
         "postures": problem.posture_ids(),
         "frequencies_hz": spec.scenario.frequencies_hz,
         "drive": spec.scenario.drive.name(),
-        "amplitude_mvc": match &spec.scenario.drive { Drive::Measured { .. } => None, d => Some(d.amplitude()[0]) },
+        "amplitude_mvc": match &spec.scenario.drive { Drive::Measured { .. } | Drive::Inferred { .. } => None, d => Some(d.amplitude()[0]) },
+        "inferred_from": match &spec.scenario.drive { Drive::Inferred { recordings, .. } => Some(recordings), _ => None },
         "output": spec.objective.output,
         "weights": spec.objective.weights,
         "aggregate": spec.objective.aggregate,
@@ -287,6 +288,7 @@ fn report_markdown<S: Serialize>(o: &PlanOutputs<S>) -> String {
         spec.scenario.drive.name(),
         match &spec.scenario.drive {
             Drive::Measured { file, .. } => format!("from {}", file.display()),
+            Drive::Inferred { file, recordings, .. } => inferred_drive_words(file, recordings),
             d => format!("{} MVC per muscle", d.amplitude()[0]),
         },
         match spec.objective.aggregate {
@@ -570,3 +572,20 @@ const LIMITATIONS: &str = "## Limitations (Baker et al. 2025, section 4.2, and t
   soft-tissue compliance or change in the patient's muscle activity in response to the device.
 - A planning estimate, not a prescription: confirm any device or dose clinically.
 ";
+
+/// How report.md names an inferred drive: the file, the recordings, and that phases are taken as independent.
+fn inferred_drive_words(file: &std::path::Path, recordings: &[String]) -> String {
+    let from = if recordings.is_empty() {
+        "recordings the file does not name".to_string()
+    } else {
+        recordings
+            .iter()
+            .map(|r| format!("`{r}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "inferred by `tremorplan infer` from the recorded tremor of {from} (drive file {}), with independent random phases",
+        file.display()
+    )
+}

@@ -1,0 +1,211 @@
+//! `tremorplan infer`: from recorded tremor to the muscle drive, with intervals.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use super::args::{parse_postures, ModelArg};
+use super::{Console, Outcome};
+use crate::error::{Error, Result};
+use crate::inference::posture::{operating_posture, PostureChoice};
+use crate::inference::{drive_file, infer, InferenceSettings, Observation, Prior};
+use crate::model::Model;
+use crate::output::OutputDir;
+use crate::recording::read::{read_recording, read_summary, SUMMARY_HEADER};
+use crate::recording::spectrum::{analyze, Band, Resolution, TremorOutcome};
+use crate::recording::AngleUnit;
+use crate::report::inference::{write_inference, InferenceContext};
+use crate::report::plan::sha256_hex;
+
+/// `infer RECORDING... --out DIR`.
+#[derive(Debug, Args)]
+pub struct InferArgs {
+    /// Recordings: OpenSim motion files (.mot, .sto), DOF CSVs (`time_s,SFE,...`) or per-DOF summaries
+    /// (`dof,rms_deg,peak_hz`). Several are fitted jointly with one drive.
+    #[arg(required = true, value_name = "RECORDING")]
+    recordings: Vec<PathBuf>,
+    #[command(flatten)]
+    model: ModelArg,
+    /// The posture each recording was made in: one posture (name or number) for all, or one per recording
+    /// (comma-separated). Default: each recording's mean joint angles (all seven DOF needed).
+    #[arg(long, value_name = "NAME|N")]
+    posture: Option<String>,
+    /// The band fitted (Hz), START:STOP.
+    #[arg(long, value_name = "START:STOP", default_value = "4:12")]
+    band: String,
+    /// Frequency resolution of the Welch spectra (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 0.25)]
+    resolution: f64,
+    /// The angle unit of DOF CSVs (motion files say theirs in their header).
+    #[arg(long, value_enum, default_value = "deg")]
+    units: Units,
+    /// Prior of the point estimate: none, ridge or sparse (never of the intervals).
+    #[arg(long, default_value = "none")]
+    prior: String,
+    /// Confidence of each muscle's interval, in (0, 1).
+    #[arg(long, default_value_t = 0.99)]
+    confidence: f64,
+    /// Write drive.csv, fit.json, fit.md, spectra.csv and spectra.svg into the folder DIR (built beside it,
+    /// renamed into place when complete).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+/// `--units`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Units {
+    /// Degrees.
+    Deg,
+    /// Radians.
+    Rad,
+}
+
+/// The validated request.
+struct InferConfig {
+    model: Model,
+    /// Per recording: the posture index chosen, or None for the mean angles.
+    postures: Vec<Option<usize>>,
+    settings: InferenceSettings,
+    unit: AngleUnit,
+}
+
+/// Parses `--band START:STOP`.
+fn parse_band(spec: &str) -> Result<Band> {
+    let bad = |why: &str| {
+        Error::usage(
+            "--band",
+            format!("{why}: expected START:STOP in Hz (e.g. 4:12), found `{spec}`"),
+        )
+    };
+    let (a, b) = spec.split_once(':').ok_or_else(|| bad("no `:`"))?;
+    let num = |t: &str| crate::table::parse_finite(t.trim()).ok_or_else(|| bad("not a number"));
+    Band::new(num(a)?, num(b)?).map_err(|e| Error::usage("--band", e.to_string()))
+}
+
+impl InferConfig {
+    fn parse(a: &InferArgs, console: &mut Console) -> Result<InferConfig> {
+        let model = a.model.load()?;
+        let n = a.recordings.len();
+        super::args::check_count("RECORDING", n, 1, 64, "the fit needs a recording")?;
+        let postures = match &a.posture {
+            None => vec![None; n],
+            Some(p) => {
+                let idx = parse_postures(&model, p, console)?;
+                match idx.len() {
+                    1 => vec![Some(idx[0]); n],
+                    k if k == n => idx.into_iter().map(Some).collect(),
+                    k => {
+                        return Err(Error::usage(
+                            "--posture",
+                            format!("give one posture for every recording, or one for each of the {n}; found {k}"),
+                        ))
+                    }
+                }
+            }
+        };
+        let mut settings = InferenceSettings::default().with_band(parse_band(&a.band)?);
+        settings.spectral = settings.spectral.with_resolution(Resolution::Hz(a.resolution));
+        settings.prior = Prior::parse(&a.prior).map_err(|e| Error::usage("--prior", e.to_string()))?;
+        settings.confidence = a.confidence;
+        settings.validate()?;
+        let unit = match a.units {
+            Units::Deg => AngleUnit::Degree,
+            Units::Rad => AngleUnit::Radian,
+        };
+        Ok(InferConfig {
+            model,
+            postures,
+            settings,
+            unit,
+        })
+    }
+}
+
+/// True if a CSV file's first non-comment line is the summary header.
+fn is_summary(path: &Path) -> Result<bool> {
+    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
+        return Ok(false);
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let header = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'));
+    Ok(header.is_some_and(|h| h.split(',').map(str::trim).eq(SUMMARY_HEADER)))
+}
+
+/// One recording's observation, or the message that it shows no tremor.
+fn observe(c: &InferConfig, path: &Path, posture: Option<usize>) -> Result<std::result::Result<Observation, String>> {
+    if is_summary(path)? {
+        let summary = read_summary(path)?;
+        let Some(i) = posture else {
+            return Err(Error::usage(
+                "--posture",
+                format!(
+                    "{}: a summary has no joint angles; give the posture it was recorded in",
+                    path.display()
+                ),
+            ));
+        };
+        return match Observation::from_summary(&summary, c.model.postures[i].clone()) {
+            Ok(o) => Ok(Ok(o)),
+            Err(Error::Invalid { message, .. }) if message.contains("no tremor") => {
+                Ok(Err(format!("{}: {message}", path.display())))
+            }
+            Err(e) => Err(e),
+        };
+    }
+    let recording = read_recording(path, c.unit)?.to_dh()?;
+    let spectrum = match analyze(&recording, &c.settings.spectral)? {
+        TremorOutcome::Tremor(s) => s,
+        TremorOutcome::NoTremor(none) => return Ok(Err(none.to_string())),
+    };
+    let choice = match posture {
+        Some(i) => PostureChoice::Tabulated(i),
+        None => PostureChoice::MeanAngles,
+    };
+    let operating = operating_posture(&c.model, &recording, &choice)?;
+    Ok(Ok(Observation::from_spectrum(&spectrum, operating)?))
+}
+
+pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
+    let c = InferConfig::parse(&args, console)?;
+    // Refused before any work if the folder holds something else.
+    let mut folder = OutputDir::create(&args.out, "infer")?;
+    let mut observations = Vec::new();
+    for (path, posture) in args.recordings.iter().zip(&c.postures) {
+        match observe(&c, path, *posture)? {
+            Ok(o) => observations.push(o),
+            Err(no_tremor) => {
+                console.note(&format!("{no_tremor}; no drive inferred, nothing written"));
+                return Ok(Outcome::CheckFailed);
+            }
+        }
+    }
+    let inference = infer(&c.model, &observations, &c.settings)?;
+    let names: Vec<String> = args.recordings.iter().map(|p| p.display().to_string()).collect();
+    let mut recordings = Vec::new();
+    for p in &args.recordings {
+        let bytes = std::fs::read(p).map_err(|e| Error::io(p, e))?;
+        recordings.push((p.display().to_string(), sha256_hex(&bytes)));
+    }
+    let command = format!("tremorplan infer {}", names.join(" "));
+    let context = InferenceContext {
+        command: &command,
+        recordings,
+        settings: &c.settings,
+    };
+    folder.write("drive.csv", drive_file::drive_csv(&inference, &names).as_bytes())?;
+    write_inference(&mut folder, &c.model, &inference, &context)?;
+    let dir = folder.target().display().to_string();
+    folder.commit()?;
+    let top = inference
+        .largest_contributor()
+        .map(|j| format!("; largest contributor {}", inference.muscles[j].muscle))
+        .unwrap_or_default();
+    console.note(&format!(
+        "wrote drive.csv, fit.json, fit.md, spectra.csv, spectra.svg to {dir} (reduced χ² {:.2}{top})",
+        inference.reduced_chi2
+    ));
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,151 @@
+//! `tremorplan simulate`: a plainly synthetic patient recording, integrated in the time domain.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::args::{parse_postures, ModelArg};
+use super::{Console, Outcome};
+use crate::dof::{muscle_index, Dof, MUSCLE_NAMES, N_DOF};
+use crate::error::{Error, Result};
+use crate::inference::simulate::{simulate, SimulationSettings, SyntheticPatient};
+use crate::recording::write::{dof_csv, opensim_motion};
+use crate::recording::AngleUnit;
+
+/// `simulate --muscles FCU=0.1,... --posture N -o FILE`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// The driven muscles and their peak drive amplitudes (MVC), `NAME=AMPLITUDE,...`.
+    #[arg(long, value_name = "NAME=MVC,...")]
+    muscles: String,
+    /// The posture held (name or number); its moment arms come from the model's surface, as the mean posture
+    /// of a recording gets them.
+    #[arg(long, value_name = "NAME|N")]
+    posture: String,
+    /// Centre of the drive's spectrum (Hz).
+    #[arg(long, default_value_t = 6.0)]
+    peak_hz: f64,
+    /// Standard deviation of the drive's spectrum (Hz).
+    #[arg(long, default_value_t = 0.3)]
+    width_hz: f64,
+    /// Sensor signal-to-noise ratio of every channel (dB).
+    #[arg(long, default_value_t = 20.0)]
+    snr_db: f64,
+    /// Seed of the drive and noise realizations.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Recorded span (s).
+    #[arg(long, default_value_t = 60.0)]
+    duration_s: f64,
+    /// Sampling rate (Hz).
+    #[arg(long, default_value_t = 100.0)]
+    rate_hz: f64,
+    /// Recorded DOF: `all` or names (`FPS,WFE,WRUD`); a .mot file needs all.
+    #[arg(long, default_value = "all")]
+    dofs: String,
+    /// The file: `.mot` (OpenSim inverse-kinematics layout, degrees, MoBL-ARMS names) or `.csv`
+    /// (`time_s,SFE,...` in degrees).
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    output: PathBuf,
+}
+
+fn parse_muscles(spec: &str) -> Result<Vec<(usize, f64)>> {
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    for piece in spec.split(',') {
+        let (name, a) = piece.split_once('=').ok_or_else(|| {
+            Error::usage(
+                "--muscles",
+                format!("expected NAME=MVC (e.g. FCU=0.1), found `{piece}`"),
+            )
+        })?;
+        let j = muscle_index(name.trim(), None)?;
+        let a = crate::table::parse_finite(a.trim())
+            .filter(|a| *a > 0.0 && *a <= 1.0)
+            .ok_or_else(|| Error::usage("--muscles", format!("{name}: an amplitude in (0, 1] MVC, found `{a}`")))?;
+        if out.iter().any(|(k, _)| *k == j) {
+            return Err(Error::usage(
+                "--muscles",
+                format!("{} is listed twice", MUSCLE_NAMES[j]),
+            ));
+        }
+        out.push((j, a));
+    }
+    out.sort_by_key(|(j, _)| *j);
+    Ok(out)
+}
+
+fn check(what: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if !(v.is_finite() && v > lo && v <= hi) {
+        return Err(Error::usage(what, format!("must lie in ({lo}, {hi}], found {v}")));
+    }
+    Ok(())
+}
+
+pub fn run(args: SimulateArgs, console: &mut Console) -> Result<Outcome> {
+    let model = args.model.load()?;
+    let active = parse_muscles(&args.muscles)?;
+    let idx = match parse_postures(&model, &args.posture, console)?.as_slice() {
+        [one] => *one,
+        _ => return Err(Error::usage("--posture", "a recording is made in one posture")),
+    };
+    check("--peak-hz", args.peak_hz, 0.0, 20.0)?;
+    check("--width-hz", args.width_hz, 0.0, 5.0)?;
+    check("--snr-db", args.snr_db, -20.0, 80.0)?;
+    check("--duration-s", args.duration_s, 1.0, 600.0)?;
+    check("--rate-hz", args.rate_hz, 10.0, 2000.0)?;
+    let dofs: Vec<Dof> = if args.dofs.trim().eq_ignore_ascii_case("all") {
+        (0..N_DOF).map(Dof::from_index).collect()
+    } else {
+        args.dofs
+            .split(',')
+            .map(|d| Dof::parse(d.trim(), None))
+            .collect::<Result<_>>()?
+    };
+    let tab = &model.postures[idx];
+    let posture = model.posture_at(&tab.label(), tab.angles_rad)?;
+    let patient = SyntheticPatient::new(active, args.peak_hz, args.width_hz, args.snr_db, args.seed);
+    let settings = SimulationSettings {
+        duration_s: args.duration_s,
+        rate_hz: args.rate_hz,
+        ..SimulationSettings::study().with_dofs(&dofs)
+    };
+    let recording = simulate(&model, &posture, &patient, &settings, 0)?;
+    let note = format!(
+        "SYNTHETIC patient recording (not a measurement), written by tremorplan simulate: drive {}, posture {}, \
+         peak {} Hz, width {} Hz, SNR {} dB, seed {}",
+        patient
+            .active
+            .iter()
+            .map(|(j, a)| format!("{} {a} MVC", MUSCLE_NAMES[*j]))
+            .collect::<Vec<_>>()
+            .join(", "),
+        posture.label(),
+        args.peak_hz,
+        args.width_hz,
+        args.snr_db,
+        args.seed
+    );
+    let ext = args
+        .output
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let text = match ext.as_str() {
+        "mot" => opensim_motion(&recording, Some(&note))?,
+        "csv" => dof_csv(&recording, AngleUnit::Degree, Some(&note))?,
+        _ => {
+            return Err(Error::usage(
+                "--output",
+                format!(
+                    "expected a file ending in .mot or .csv, found `{}`",
+                    args.output.display()
+                ),
+            ))
+        }
+    };
+    crate::output::write_file(&args.output, text.as_bytes())?;
+    console.note(&format!("wrote {}: {note}", args.output.display()));
+    Ok(Outcome::Ok)
+}

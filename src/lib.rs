@@ -53,6 +53,7 @@ pub mod kinematics;
 pub mod model;
 pub mod output;
 pub mod plan;
+pub mod population;
 pub mod pose;
 pub mod progress;
 pub mod propagation;

@@ -207,3 +207,74 @@ impl CorrelationSummary {
         })
     }
 }
+
+/// The standard normal quantile Φ⁻¹(p) for p in (0, 1): Acklam's rational approximation (relative error below
+/// 1.15e-9; no refinement, since that needs an erfc more accurate than this).
+///
+/// ```
+/// let z = tremorplan::stats::normal_quantile(0.975);
+/// assert!((z - 1.959963984540054).abs() < 1e-8);
+/// assert!((tremorplan::stats::normal_quantile(0.5)).abs() < 1e-15);
+/// ```
+pub fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.38357751867269e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let p_low = 0.02425;
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < p_low {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - p_low {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
+}
+
+/// The q-quantile (q in [0, 1]) of sorted values by linear interpolation between order statistics (type 7 of
+/// Hyndman & Fan 1996, numpy's default); `None` for no values.
+///
+/// ```
+/// assert_eq!(tremorplan::stats::quantile_sorted(&[1.0, 2.0, 3.0, 4.0], 0.5), Some(2.5));
+/// ```
+pub fn quantile_sorted(sorted: &[f64], q: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let h = (sorted.len() - 1) as f64 * q.clamp(0.0, 1.0);
+    let (lo, frac) = (h.floor() as usize, h - h.floor());
+    let hi = (lo + 1).min(sorted.len() - 1);
+    Some(sorted[lo] + frac * (sorted[hi] - sorted[lo]))
+}

@@ -14,7 +14,7 @@
 
 use num_complex::Complex64;
 
-use crate::dof::{CMat7, CMat7x50, CVec50, Mat7, N_DOF, N_MUSCLES};
+use crate::dof::{CMat7, CMat7x50, CVec50, Mat7, Mat7x50, N_DOF, N_MUSCLES};
 use crate::error::{Error, Result};
 use crate::model::Posture;
 
@@ -92,10 +92,21 @@ impl TransferKernel {
 
     /// The same with other I, D, K (a device added, a population sample) and the posture's moment arms.
     pub fn with_matrices(posture: &Posture, inertia: &Mat7, damping: &Mat7, stiffness: &Mat7) -> TransferKernel {
-        let mut moment_arms = [Crossed::default(); N_MUSCLES];
-        for (j, col) in moment_arms.iter_mut().enumerate() {
+        Self::from_parts(posture.label(), inertia, damping, stiffness, &posture.moment_arms)
+    }
+
+    /// A kernel from its parts; `label` names the posture in errors.
+    pub fn from_parts(
+        label: String,
+        inertia: &Mat7,
+        damping: &Mat7,
+        stiffness: &Mat7,
+        moment_arms: &Mat7x50,
+    ) -> TransferKernel {
+        let mut crossed = [Crossed::default(); N_MUSCLES];
+        for (j, col) in crossed.iter_mut().enumerate() {
             for i in 0..N_DOF {
-                let arm = posture.moment_arms[(i, j)];
+                let arm = moment_arms[(i, j)];
                 if arm != 0.0 {
                     col.dofs[col.count] = i;
                     col.arms[col.count] = arm;
@@ -107,8 +118,8 @@ impl TransferKernel {
             inertia: padded(inertia),
             damping: padded(damping),
             stiffness: padded(stiffness),
-            moment_arms,
-            label: posture.label(),
+            moment_arms: crossed,
+            label,
         }
     }
 
@@ -260,6 +271,60 @@ impl TransferKernel {
     }
 
     dispatched! {
+        /// Y = P Z(ω)⁻¹ M diag(force) for the rows of `projection` (each a real 7-vector: a unit vector picks a
+        /// DOF's rotation, a Jacobian row a hand axis), into `out` muscle-major: `out[j * n + o]`, n rows.
+        /// At most [`MAX_PROJECTED`] rows.
+        pub fn projected_into(&self, omega: f64, force: &CVec50, extra: Option<&CMat7>, projection: &[[f64; N_DOF]], out: &mut [Complex64]) -> Result<()> = projected_impl
+    }
+
+    #[inline(always)]
+    fn projected_impl(
+        &self,
+        omega: f64,
+        force: &CVec50,
+        extra: Option<&CMat7>,
+        projection: &[[f64; N_DOF]],
+        out: &mut [Complex64],
+    ) -> Result<()> {
+        let n = projection.len();
+        assert!(
+            n <= MAX_PROJECTED && out.len() >= n * N_MUSCLES,
+            "projection of {n} rows into {}",
+            out.len()
+        );
+        let inv = self.invert(&self.impedance(omega, extra), omega)?;
+        // W = P Z⁻¹ column by column: w[k][o] for column k of Z⁻¹.
+        let (mut wr, mut wi) = ([[0.0; MAX_PROJECTED]; N_DOF], [[0.0; MAX_PROJECTED]; N_DOF]);
+        for k in 0..N_DOF {
+            for (o, p) in projection.iter().enumerate() {
+                let (mut sr, mut si) = (0.0, 0.0);
+                for r in 0..N_DOF {
+                    sr += p[r] * inv.re[k][r];
+                    si += p[r] * inv.im[k][r];
+                }
+                wr[k][o] = sr;
+                wi[k][o] = si;
+            }
+        }
+        for j in 0..N_MUSCLES {
+            let m = &self.moment_arms[j];
+            let (mut yr, mut yi) = ([0.0; MAX_PROJECTED], [0.0; MAX_PROJECTED]);
+            for t in 0..m.count {
+                let (k, mk) = (m.dofs[t], m.arms[t]);
+                for o in 0..MAX_PROJECTED {
+                    yr[o] += wr[k][o] * mk;
+                    yi[o] += wi[k][o] * mk;
+                }
+            }
+            let f = force[j];
+            for o in 0..n {
+                out[j * n + o] = Complex64::new(yr[o] * f.re - yi[o] * f.im, yr[o] * f.im + yi[o] * f.re);
+            }
+        }
+        Ok(())
+    }
+
+    dispatched! {
         fn product(&self, inv: &Split7, force: &CVec50, g: &mut CMat7x50) -> () = product_impl
     }
 
@@ -333,6 +398,9 @@ macro_rules! dispatched {
     };
 }
 use dispatched;
+
+/// Most rows of a projection (7 DOF and 3 hand axes).
+pub const MAX_PROJECTED: usize = 16;
 
 /// (Re Z⁻¹) m and (Im Z⁻¹) m for one real column m, over whole padded columns (vectorizes).
 #[inline(always)]

@@ -22,6 +22,8 @@ const LAYERS: &[&[&str]] = &[
     &["transfer"],
     &["propagation"],
     &["sensitivity"],
+    // Populations of plausible patients around a model.
+    &["population"],
     // The paper's analyses and planning: siblings, neither imports the other.
     &["analysis", "plan"],
     // Files and figures.

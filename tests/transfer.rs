@@ -167,3 +167,47 @@ fn kernel_is_deterministic() {
     let b = kernel.rotation(w, &force).unwrap();
     assert_eq!(a, b);
 }
+
+#[test]
+fn projected_rows_equal_projection_of_the_exact_solve() {
+    let model = common::default_model();
+    let p = &model.postures[4];
+    let kernel = TransferKernel::new(p);
+    let w = omega(7.0);
+    let force = force_response(&model.peak_forces(), &model.t1_s, &model.t2_s, w);
+    let jv = p.hand_linear_jacobian().unwrap();
+    // Rows: WFE's rotation, then the three hand axes.
+    let mut projection = vec![[0.0; 7]];
+    projection[0][5] = 1.0;
+    for r in 0..3 {
+        projection.push([
+            jv[(r, 0)],
+            jv[(r, 1)],
+            jv[(r, 2)],
+            jv[(r, 3)],
+            jv[(r, 4)],
+            jv[(r, 5)],
+            jv[(r, 6)],
+        ]);
+    }
+    let mut extra = CMat7::zeros();
+    extra[(5, 5)] = Complex64::new(0.5, 0.7);
+    let mut out = vec![Complex64::new(0.0, 0.0); 4 * 50];
+    kernel
+        .projected_into(w, &force, Some(&extra), &projection, &mut out)
+        .unwrap();
+    let z = impedance(&p.inertia, &p.damping, &p.stiffness, w) + extra;
+    let torque = tremorplan::dof::CMat7x50::from_fn(|i, j| force[j] * p.moment_arms[(i, j)]);
+    let g = compliance(&z).unwrap() * torque;
+    let hand = jv.map(|v| Complex64::new(v, 0.0)) * g;
+    let scale = hand.iter().chain(g.row(5).iter()).map(|v| v.norm()).fold(0.0, f64::max);
+    let mut worst = 0.0f64;
+    for j in 0..50 {
+        worst = worst.max((out[j * 4] - g[(5, j)]).norm() / scale);
+        for r in 0..3 {
+            worst = worst.max((out[j * 4 + 1 + r] - hand[(r, j)]).norm() / scale);
+        }
+    }
+    println!("projected rows vs exact: {worst:.2e}");
+    assert!(worst < 1e-10);
+}

@@ -6,6 +6,7 @@ mod console;
 mod design;
 mod gains;
 mod model;
+mod population;
 mod rank;
 mod reproduce;
 mod robustness;
@@ -59,6 +60,8 @@ enum Command {
     Screen(design::ScreenArgs),
     /// Rank muscles for botulinum toxin or stimulation.
     Rank(rank::RankArgs),
+    /// A plan on a sampled population: probability of benefit, quantiles of every output's change, harm.
+    Population(population::PopulationArgs),
     /// Gains along a path through posture space: one DH angle of a posture varied.
     Sweep(sweep::SweepArgs),
 }
@@ -76,6 +79,7 @@ pub fn run(cli: Cli, console: &mut Console) -> Result<Outcome> {
         Command::Screen(a) => design::screen_cmd(a, console),
         Command::Rank(a) => rank::run(a, console),
         Command::Sweep(a) => sweep::run(a, console),
+        Command::Population(a) => population::run(a, console),
     }
 }
 

@@ -14,6 +14,7 @@ pub mod joint;
 pub mod mass;
 pub mod objective;
 pub mod planner;
+pub mod population;
 pub mod problem;
 pub mod rank;
 pub mod reduction;

@@ -1,6 +1,7 @@
 //! Renderers: CSV/JSON tables, matrix CSVs, SVG heatmaps and bar charts, provenance stamps.
 
 pub mod plan;
+pub mod population;
 mod reproduce;
 mod svg;
 mod table;

@@ -1,0 +1,430 @@
+//! A plan on a population: the same devices and drive reductions evaluated on every sampled subject
+//! ([`crate::population`]), with the probability of benefit, quantiles of every output's change, the
+//! probability that each output's tremor rises by more than the flag threshold, and the subjects where the
+//! plan does most harm.
+//!
+//! For subject s, with its limb `Z_s(ω)` and force response `C_s h_s(ω)`, the plan's devices add the same
+//! `ΔZ(ω, x)` as on the nominal model (device geometry and mass placement are not rescaled with the subject's
+//! body: a brace is fitted to the patient, not to the population), and drive reductions scale the drive by
+//! `s_j`. Each output's tremor power is the scenario's weighted mean over (posture, frequency) cases of
+//! `|y|²` under the scenario's drive model, y the output's row of `P Z_s⁻¹ M_s diag(C_s h_s)`; the subject's
+//! objective is the spec's (mean-square or worst-case) over the objective's outputs, devices' costs excluded.
+//! The change of an output is `after / before − 1`.
+
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::device::Added;
+use super::problem::Problem;
+use super::spec::{Aggregate, Drive, Output};
+use crate::dof::{Vec50, DOF_NAMES, N_DOF, N_MUSCLES};
+use crate::error::{Error, Result};
+use crate::population::{Deviation, Population, Source};
+use crate::propagation::omega;
+use crate::transfer::TransferKernel;
+
+/// One subject's tremor before and after the plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SubjectOutcome {
+    /// Index in the population.
+    pub index: usize,
+    /// Objective (tremor part) with no intervention.
+    pub before: f64,
+    /// Objective (tremor part) with the plan.
+    pub after: f64,
+    /// Scenario-mean power of each objective output (rad² or m²), before and after.
+    pub outputs: Vec<(f64, f64)>,
+    /// Scenario-mean rotation power of each DOF (rad²), before and after.
+    pub dofs: [(f64, f64); N_DOF],
+}
+
+impl SubjectOutcome {
+    /// Relative change of the objective.
+    pub fn change(&self) -> f64 {
+        self.after / self.before - 1.0
+    }
+}
+
+/// Tremor power `|y|²` of one output row (`row[j]` for muscle j) under a drive with scale factors `scale`.
+pub fn row_power(drive: &Drive, row: impl Fn(usize) -> Complex64, scale: &Vec50) -> f64 {
+    let a = drive.amplitude();
+    match drive {
+        Drive::Uniform { .. } => (0..N_MUSCLES)
+            .map(|j| row(j).norm_sqr() * (a[j] * scale[j]).powi(2))
+            .sum(),
+        Drive::Measured { phase_rad, .. } => (0..N_MUSCLES)
+            .map(|j| row(j) * Complex64::from_polar(a[j] * scale[j], phase_rad[j]))
+            .sum::<Complex64>()
+            .norm_sqr(),
+        Drive::WorstCase { .. } => (0..N_MUSCLES)
+            .map(|j| row(j).norm() * a[j] * scale[j])
+            .sum::<f64>()
+            .powi(2),
+    }
+}
+
+/// A plan ready for evaluation on subjects: the problem, the design, and each case's device ΔZ.
+pub struct PlanOnPopulation<'a> {
+    problem: &'a Problem<'a>,
+    scale: Vec50,
+    /// ΔZ(ω, x) of the devices per case (None without impedance devices).
+    added: Vec<Option<crate::dof::CMat7>>,
+    /// Distinct postures of the scenario, with their cases.
+    postures: Vec<(usize, Vec<usize>)>,
+}
+
+/// Bytes a population run keeps per subject (its outcome), for the memory check.
+pub fn bytes_per_subject(problem: &Problem) -> u64 {
+    (std::mem::size_of::<SubjectOutcome>() + 16 * problem.n_outputs() + 64) as u64
+}
+
+impl<'a> PlanOnPopulation<'a> {
+    /// The plan at impedance magnitudes `x` and drive scale factors `scale` (1 − r_j).
+    pub fn new(problem: &'a Problem<'a>, x: &[f64], scale: &Vec50) -> PlanOnPopulation<'a> {
+        let added = problem
+            .cases
+            .iter()
+            .map(|c| {
+                if problem.devices.is_empty() {
+                    return None;
+                }
+                let w = omega(c.frequency_hz);
+                let mut sum = Added::default();
+                for dev in &problem.devices {
+                    sum.add_scaled(
+                        &dev.compiled.added(c.posture, w, &x[dev.first..dev.first + dev.count]),
+                        1.0,
+                    );
+                }
+                Some(sum.at(w))
+            })
+            .collect();
+        let mut postures: Vec<(usize, Vec<usize>)> = Vec::new();
+        for (k, c) in problem.cases.iter().enumerate() {
+            match postures.iter_mut().find(|(p, _)| *p == c.posture) {
+                Some((_, cases)) => cases.push(k),
+                None => postures.push((c.posture, vec![k])),
+            }
+        }
+        PlanOnPopulation {
+            problem,
+            scale: *scale,
+            added,
+            postures,
+        }
+    }
+
+    /// The outcome of subject `index` of `population`.
+    pub fn subject(&self, population: &Population, index: usize) -> Result<SubjectOutcome> {
+        let model = self.problem.model;
+        let spec = self.problem.spec;
+        let subject = population.subject(model, index)?;
+        let chain = subject.chain(model)?;
+        let hand = spec.objective.output == Output::Hand;
+        let n_out = self.problem.n_outputs();
+        let mut outcome = SubjectOutcome {
+            index,
+            before: 0.0,
+            after: 0.0,
+            outputs: vec![(0.0, 0.0); n_out],
+            dofs: [(0.0, 0.0); N_DOF],
+        };
+        let ones = Vec50::repeat(1.0);
+        let drive = &spec.scenario.drive;
+        let mut worst = (0.0f64, 0.0f64);
+        let mut buf = [Complex64::new(0.0, 0.0); 10 * N_MUSCLES];
+        for (p, cases) in &self.postures {
+            let posture = &model.postures[*p];
+            let limb = subject.limb(model, posture, chain.as_ref());
+            let kernel = TransferKernel::from_parts(
+                format!("{} (subject {index})", posture.label()),
+                &limb.inertia,
+                &limb.damping,
+                &limb.stiffness,
+                &limb.moment_arms,
+            );
+            let mut projection: Vec<[f64; N_DOF]> = (0..N_DOF)
+                .map(|i| std::array::from_fn(|k| f64::from(u8::from(k == i))))
+                .collect();
+            if hand {
+                let jac = limb.hand.ok_or_else(|| Error::ModelLacks {
+                    model: model.name.clone(),
+                    message: format!("has no hand Jacobian in posture {}", posture.label()),
+                })?;
+                projection.extend((0..3).map(|r| std::array::from_fn(|k| jac[(r, k)])));
+            }
+            let n = projection.len();
+            for &c in cases {
+                let case = &self.problem.cases[c];
+                let w = omega(case.frequency_hz);
+                let force = subject.force(model, w);
+                for after in [false, true] {
+                    let extra = if after { self.added[c].as_ref() } else { None };
+                    kernel.projected_into(w, &force, extra, &projection, &mut buf[..n * N_MUSCLES])?;
+                    let scale = if after { &self.scale } else { &ones };
+                    let power = |o: usize| row_power(drive, |j| buf[j * n + o], scale);
+                    let pick = |pair: &mut (f64, f64), v: f64| {
+                        if after {
+                            pair.1 += v
+                        } else {
+                            pair.0 += v
+                        }
+                    };
+                    for (i, pair) in outcome.dofs.iter_mut().enumerate() {
+                        pick(pair, case.weight * power(i));
+                    }
+                    let first = if hand { N_DOF } else { 0 };
+                    for o in 0..n_out {
+                        let v = power(first + o);
+                        let weighted = spec.objective.weights[o] * v;
+                        pick(&mut outcome.outputs[o], case.weight * v);
+                        match spec.objective.aggregate {
+                            Aggregate::WorstCase => {
+                                let slot = if after { &mut worst.1 } else { &mut worst.0 };
+                                *slot = slot.max(weighted.sqrt());
+                            }
+                            _ => {
+                                let slot = if after { &mut outcome.after } else { &mut outcome.before };
+                                *slot += case.weight * weighted;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if spec.objective.aggregate == Aggregate::WorstCase {
+            (outcome.before, outcome.after) = worst;
+        }
+        if !(outcome.before.is_finite() && outcome.after.is_finite()) || outcome.before <= 0.0 {
+            return Err(Error::Numerical(format!(
+                "subject {index}: the predicted tremor is not finite and positive (before {}, after {})",
+                outcome.before, outcome.after
+            )));
+        }
+        Ok(outcome)
+    }
+
+    /// Every subject's outcome, in index order (the same on any number of threads).
+    pub fn evaluate(
+        &self,
+        population: &Population,
+        progress: &dyn crate::progress::Progress,
+    ) -> Result<Vec<SubjectOutcome>> {
+        population.validate(bytes_per_subject(self.problem))?;
+        progress.begin(
+            &format!("evaluating the plan on {} subjects", population.subjects),
+            population.subjects as u64,
+        );
+        let out = (0..population.subjects)
+            .into_par_iter()
+            .map(|i| {
+                let r = self.subject(population, i);
+                progress.advance(1);
+                r
+            })
+            .collect::<Result<Vec<_>>>();
+        progress.finish();
+        out
+    }
+}
+
+/// A probability estimated from subjects, with its binomial standard error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Probability {
+    /// Fraction of subjects.
+    pub p: f64,
+    /// √(p (1 − p) / N).
+    pub se: f64,
+}
+
+impl Probability {
+    /// The fraction of `flags` that are true.
+    pub fn of(flags: impl Iterator<Item = bool>) -> Probability {
+        let (mut k, mut n) = (0usize, 0usize);
+        for f in flags {
+            k += usize::from(f);
+            n += 1;
+        }
+        let p = if n == 0 { 0.0 } else { k as f64 / n as f64 };
+        Probability {
+            p,
+            se: if n == 0 { 0.0 } else { (p * (1.0 - p) / n as f64).sqrt() },
+        }
+    }
+}
+
+/// A quantile of a sample with a distribution-free standard error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quantile {
+    /// Level q.
+    pub level: f64,
+    /// The sample quantile (type 7).
+    pub value: f64,
+    /// Standard error: half the width of the order-statistic 95 % interval (ranks N q ± 1.96 √(N q (1 − q)))
+    /// divided by 1.96.
+    pub se: f64,
+}
+
+/// Quantiles 5, 50 and 95 % of `values` (non-finite values are an error upstream).
+pub fn quantiles(values: &mut [f64]) -> Vec<Quantile> {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    [0.05, 0.5, 0.95]
+        .iter()
+        .map(|&q| {
+            let value = crate::stats::quantile_sorted(values, q).unwrap_or(f64::NAN);
+            let half = 1.96 * (n as f64 * q * (1.0 - q)).sqrt();
+            let centre = n as f64 * q;
+            let lo = ((centre - half).floor().max(0.0) as usize).min(n.saturating_sub(1));
+            let hi = ((centre + half).ceil() as usize).min(n.saturating_sub(1));
+            Quantile {
+                level: q,
+                value,
+                se: if n > 1 {
+                    (values[hi] - values[lo]) / (2.0 * 1.96)
+                } else {
+                    f64::NAN
+                },
+            }
+        })
+        .collect()
+}
+
+/// One output's (or DOF's) change over the population.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OutputSummary {
+    /// Output label (`SFE`, hand `x`, ...).
+    pub label: String,
+    /// Quantiles of the relative change.
+    pub change: Vec<Quantile>,
+    /// Probability that its tremor power rises by more than the flag threshold.
+    pub rise: Probability,
+}
+
+/// A subject where the plan does harm, and what made it different.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HarmedSubject {
+    /// Index in the population (reproducible with the same seed).
+    pub index: usize,
+    /// Relative change of the objective.
+    pub change: f64,
+    /// The output (or DOF) that rises most, and by how much.
+    pub worst_output: (String, f64),
+    /// Its draws, most unusual first.
+    pub deviations: Vec<Deviation>,
+}
+
+/// What the population says about a plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PopulationSummary {
+    /// Number of subjects.
+    pub subjects: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Variation sources, with their distributions and whether the spread is an assumption.
+    pub sources: Vec<(Source, &'static str, bool)>,
+    /// The flag threshold (relative rise).
+    pub threshold: f64,
+    /// Probability that the objective falls.
+    pub benefit: Probability,
+    /// Mean relative change of the objective.
+    pub mean_change: f64,
+    /// Quantiles of the objective's relative change.
+    pub change: Vec<Quantile>,
+    /// Per objective output.
+    pub outputs: Vec<OutputSummary>,
+    /// Per DOF (rotation).
+    pub dofs: Vec<OutputSummary>,
+    /// The subjects with the largest objective change (at most 5), if it rises.
+    pub harmed: Vec<HarmedSubject>,
+}
+
+fn output_summary(label: String, pairs: Vec<(f64, f64)>, threshold: f64) -> OutputSummary {
+    // An output with no tremor before (a DOF no muscle reaches) has no relative change.
+    let mut changes: Vec<f64> = pairs.iter().filter(|p| p.0 > 0.0).map(|p| p.1 / p.0 - 1.0).collect();
+    let rise = Probability::of(changes.iter().map(|&c| c > threshold));
+    OutputSummary {
+        label,
+        change: quantiles(&mut changes),
+        rise,
+    }
+}
+
+/// Summarizes outcomes of `population` (from [`PlanOnPopulation::evaluate`]).
+pub fn summarize(problem: &Problem, population: &Population, outcomes: &[SubjectOutcome]) -> Result<PopulationSummary> {
+    let threshold = problem.spec.flags.relative_threshold;
+    let labels = output_labels(problem);
+    let outputs = (0..problem.n_outputs())
+        .map(|o| {
+            output_summary(
+                labels[o].clone(),
+                outcomes.iter().map(|s| s.outputs[o]).collect(),
+                threshold,
+            )
+        })
+        .collect();
+    let dofs = (0..N_DOF)
+        .map(|i| {
+            output_summary(
+                DOF_NAMES[i].to_string(),
+                outcomes.iter().map(|s| s.dofs[i]).collect(),
+                threshold,
+            )
+        })
+        .collect();
+    let mut changes: Vec<f64> = outcomes.iter().map(SubjectOutcome::change).collect();
+    let mean_change = changes.iter().sum::<f64>() / changes.len().max(1) as f64;
+    let benefit = Probability::of(changes.iter().map(|&c| c < 0.0));
+    let mut order: Vec<usize> = (0..outcomes.len()).collect();
+    order.sort_by(|&a, &b| outcomes[b].change().total_cmp(&outcomes[a].change()).then(a.cmp(&b)));
+    let mut harmed = Vec::new();
+    for &k in order.iter().take(5).filter(|&&k| outcomes[k].change() > 0.0) {
+        let s = &outcomes[k];
+        let mut deviations = population.subject(problem.model, s.index)?.deviations;
+        deviations.sort_by(|a, b| b.z.total_cmp(&a.z));
+        let worst_output = s
+            .outputs
+            .iter()
+            .enumerate()
+            .map(|(o, p)| (labels[o].clone(), p.1 / p.0 - 1.0))
+            .chain(
+                s.dofs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (DOF_NAMES[i].to_string(), p.1 / p.0 - 1.0)),
+            )
+            .filter(|(_, c)| c.is_finite())
+            .fold((String::new(), f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        harmed.push(HarmedSubject {
+            index: s.index,
+            change: s.change(),
+            worst_output,
+            deviations,
+        });
+    }
+    Ok(PopulationSummary {
+        subjects: population.subjects,
+        seed: population.seed,
+        sources: population
+            .sources
+            .iter()
+            .map(|&s| (s, s.describe(), s.assumed()))
+            .collect(),
+        threshold,
+        benefit,
+        mean_change,
+        change: quantiles(&mut changes),
+        outputs,
+        dofs,
+        harmed,
+    })
+}
+
+/// Labels of the objective's outputs: the DOF names, or hand `x`, `y`, `z`.
+pub fn output_labels(problem: &Problem) -> Vec<String> {
+    match problem.spec.objective.output {
+        Output::Hand => ["hand x", "hand y", "hand z"].map(String::from).to_vec(),
+        _ => DOF_NAMES.iter().map(|s| s.to_string()).collect(),
+    }
+}

@@ -1,0 +1,451 @@
+//! Populations of plausible patients: stated, sourced variation sources around a model, each switchable,
+//! sampled deterministically (subject i's draws depend only on the seed and i, so any thread count gives the
+//! same population).
+//!
+//! | source | what varies | distribution | source of the numbers |
+//! |---|---|---|---|
+//! | `time-constants` | t1, t2 per muscle | normal, SD 10 % of the model's (30 ± 3 ms, 40 ± 4 ms) | the paper's random-time-constant analysis (section 2.2.1) |
+//! | `body-size` | sex, stature, body mass → segments, inertia, moment arms × stature ratio | sex 1:1; stature normal (women 1.6205 ± 0.0678 m, men 1.7628 ± 0.0790 m); BMI log-normal (women median 21.5, men 24.5 kg/m²; 90 % within 18–30 and 19.5–30) | McDowell et al. 2008 (NHSR 10) statures; Flegal 2006 (Int J Obes 30:374) BMI of healthy adults; patient scaling of `model::patient` |
+//! | `co-contraction` | K × f, D × √f | f log-uniform on [0.5, 8] | the paper's co-contraction method and range (section 2.2.2); the distribution over the range is an assumption |
+//! | `moment-arms` | every moment arm of muscle j × e^{σz} | σ = 0.10 per muscle | **assumption** |
+//! | `peak-forces` | C_j × e^{σz} | σ = 0.20 per muscle | **assumption** |
+//! | `impedance` | D × e^{σz₁}, K × e^{σz₂} | σ = 0.30 each | **assumption** |
+//! | `drive` | drive amplitude of muscle j × e^{σz} around the scenario's drive | σ = 0.50 per muscle | **assumption** |
+//!
+//! Assumed spreads are marked as such in every report; `data/SOURCES.md` lists them.
+
+use crate::dof::{Mat3x7, Mat7, Mat7x50, Vec50, N_MUSCLES};
+use crate::error::{Error, Result};
+use crate::kinematics::Chain;
+use crate::model::patient::{Patient, Sex, MASS_RANGE_KG, STATURE_RANGE_M};
+use crate::model::{Model, Posture};
+use crate::rng::Rng;
+
+/// Most subjects in one population.
+pub const MAX_SUBJECTS: usize = 1_000_000;
+/// Largest memory a population run may plan to use (bytes).
+pub const MEMORY_LIMIT_BYTES: u64 = 4 << 30;
+
+/// Stature (m) mean and SD of US adult women and men (McDowell et al. 2008: 63.8 in, SD 2.67 in; 69.4 in, SD
+/// 3.11 in; data/SOURCES.md).
+pub const STATURE_M: [(f64, f64); 2] = [(1.6205, 0.0678), (1.7628, 0.0790)];
+/// BMI (kg/m²) median and log-SD, women and men: Flegal 2006's healthy adults (medians 21.5 and 24.5, 90 %
+/// within 18–30 and 19.5–30, so σ = ln(30/18)/3.29 and ln(30/19.5)/3.29).
+pub const BMI: [(f64, f64); 2] = [(21.5, 0.1553), (24.5, 0.1309)];
+/// Co-contraction factor range (the paper's levels 0.5–8).
+pub const CO_CONTRACTION_RANGE: (f64, f64) = (0.5, 8.0);
+/// Log-SD of per-muscle moment-arm scale errors (assumption).
+pub const MOMENT_ARM_LOG_SD: f64 = 0.10;
+/// Log-SD of per-muscle peak-force scale errors (assumption).
+pub const PEAK_FORCE_LOG_SD: f64 = 0.20;
+/// Log-SD of the D and K scale errors (assumption).
+pub const IMPEDANCE_LOG_SD: f64 = 0.30;
+/// Log-SD of per-muscle drive amplitudes around the scenario's drive (assumption).
+pub const DRIVE_LOG_SD: f64 = 0.50;
+/// Relative SD of the random time constants (the paper's 3 ms of 30 ms).
+pub const TIME_CONSTANT_REL_SD: f64 = 0.10;
+
+/// A variation source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Source {
+    /// Random time constants per muscle.
+    TimeConstants,
+    /// Sex, stature and body mass.
+    BodySize,
+    /// Co-contraction (K × f, D × √f).
+    CoContraction,
+    /// Per-muscle moment-arm scale.
+    MomentArms,
+    /// Per-muscle peak-force scale.
+    PeakForces,
+    /// D and K scale.
+    Impedance,
+    /// Per-muscle drive amplitude.
+    Drive,
+}
+
+impl Source {
+    /// Every source, in report order.
+    pub const ALL: [Source; 7] = [
+        Source::TimeConstants,
+        Source::BodySize,
+        Source::CoContraction,
+        Source::MomentArms,
+        Source::PeakForces,
+        Source::Impedance,
+        Source::Drive,
+    ];
+
+    /// The source's name on the command line and in specs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::TimeConstants => "time-constants",
+            Source::BodySize => "body-size",
+            Source::CoContraction => "co-contraction",
+            Source::MomentArms => "moment-arms",
+            Source::PeakForces => "peak-forces",
+            Source::Impedance => "impedance",
+            Source::Drive => "drive",
+        }
+    }
+
+    /// Whether its spread is an assumption rather than a published value.
+    pub fn assumed(self) -> bool {
+        matches!(
+            self,
+            Source::MomentArms | Source::PeakForces | Source::Impedance | Source::Drive
+        )
+    }
+
+    /// What varies, and how, in one line.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Source::TimeConstants => "t1, t2 per muscle ~ normal, SD 10 % (the paper's random time constants)",
+            Source::BodySize => {
+                "sex 1:1, stature normal (McDowell 2008), BMI log-normal (Flegal 2006); de Leva segments"
+            }
+            Source::CoContraction => "K × f, D × √f, f log-uniform on [0.5, 8] (the paper's method and range)",
+            Source::MomentArms => "moment arms of each muscle × log-normal, SD 10 % (assumption)",
+            Source::PeakForces => "peak force of each muscle × log-normal, SD 20 % (assumption)",
+            Source::Impedance => "D and K each × log-normal, SD 30 % (assumption)",
+            Source::Drive => "drive amplitude of each muscle × log-normal, SD 50 % (assumption)",
+        }
+    }
+
+    /// Parses a source name; the error lists the valid ones.
+    ///
+    /// ```
+    /// use tremorplan::population::Source;
+    /// assert_eq!(Source::parse("body-size").unwrap(), Source::BodySize);
+    /// assert!(Source::parse("weather").unwrap_err().to_string().contains("co-contraction"));
+    /// ```
+    pub fn parse(name: &str) -> Result<Source> {
+        Source::ALL
+            .into_iter()
+            .find(|s| s.name() == name)
+            .ok_or_else(|| Error::unknown("population source", name, Source::ALL.iter().map(|s| s.name()), None))
+    }
+
+    /// Parses a comma-separated list (`all` for every source, `none` for the nominal model only); duplicates
+    /// are kept once.
+    pub fn parse_list(list: &str) -> Result<Vec<Source>> {
+        match list.trim() {
+            "all" => return Ok(Source::ALL.to_vec()),
+            "none" => return Ok(Vec::new()),
+            _ => {}
+        }
+        let mut out = Vec::new();
+        for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let s = Source::parse(name)?;
+            if !out.contains(&s) {
+                out.push(s);
+            }
+        }
+        if out.is_empty() {
+            return Err(Error::usage(
+                "--sources",
+                "name at least one source (or `all`, or `none` for the nominal model only)",
+            ));
+        }
+        out.sort();
+        Ok(out)
+    }
+}
+
+/// A population: how many subjects, the seed, and which sources vary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Population {
+    /// Number of subjects.
+    pub subjects: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Active sources, sorted.
+    pub sources: Vec<Source>,
+}
+
+impl Population {
+    /// Checks the size: at least one subject, at most [`MAX_SUBJECTS`], and `bytes_per_subject` × subjects
+    /// within [`MEMORY_LIMIT_BYTES`] (refused with the estimate before anything is allocated).
+    pub fn validate(&self, bytes_per_subject: u64) -> Result<()> {
+        if self.subjects == 0 {
+            return Err(Error::usage(
+                "--subjects",
+                "a population needs at least 1 subject, found 0",
+            ));
+        }
+        let bytes = bytes_per_subject.saturating_mul(self.subjects as u64);
+        if self.subjects > MAX_SUBJECTS || bytes > MEMORY_LIMIT_BYTES {
+            return Err(Error::TooLarge {
+                what: "population".into(),
+                size: format!("{} subjects", self.subjects),
+                limit: format!("{MAX_SUBJECTS} subjects and {} GiB", MEMORY_LIMIT_BYTES >> 30),
+                estimate: Some(format!("about {:.1} GiB", bytes as f64 / (1u64 << 30) as f64)),
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether a source varies.
+    pub fn has(&self, s: Source) -> bool {
+        self.sources.contains(&s)
+    }
+
+    /// Subject `index`'s draws (independent of every other subject's).
+    ///
+    /// ```
+    /// use tremorplan::population::{Population, Source};
+    /// let pop = Population { subjects: 10, seed: 1, sources: Source::ALL.to_vec() };
+    /// let model = tremorplan::Model::embedded_default().unwrap();
+    /// assert_eq!(pop.subject(&model, 3).unwrap(), pop.subject(&model, 3).unwrap());
+    /// assert_ne!(pop.subject(&model, 3).unwrap().t1_s, pop.subject(&model, 4).unwrap().t1_s);
+    /// ```
+    pub fn subject(&self, model: &Model, index: usize) -> Result<Subject> {
+        // One stream per (seed, subject, source): switching a source on or off leaves the others' draws alone.
+        let stream = |s: Source| {
+            Rng::new(self.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((s as u64 + 1) << 56))
+        };
+        let mut subject = Subject::nominal(model, index);
+        for &s in &self.sources {
+            let mut rng = stream(s);
+            subject.draw(s, model, &mut rng)?;
+        }
+        Ok(subject)
+    }
+}
+
+/// How unusual a subject is in one source: the largest |z| of its draws, and what it was.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Deviation {
+    /// The source.
+    pub source: Source,
+    /// Largest |z| (standard-normal units; for co-contraction, the uniform draw mapped to z).
+    pub z: f64,
+    /// In words, e.g. `FCU moment arms × 1.23`.
+    pub detail: String,
+}
+
+/// One sampled subject.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Subject {
+    /// Index in the population.
+    pub index: usize,
+    /// Body size, if the body-size source varies.
+    pub patient: Option<Patient>,
+    /// Time constants (s).
+    pub t1_s: Vec50,
+    /// Time constants (s).
+    pub t2_s: Vec50,
+    /// Factor on K (and its square root on D).
+    pub co_contraction: f64,
+    /// Factor on D.
+    pub damping_factor: f64,
+    /// Factor on K.
+    pub stiffness_factor: f64,
+    /// Factor on each muscle's moment arms.
+    pub moment_arm_factor: Vec50,
+    /// Factor on each muscle's peak force.
+    pub peak_force_factor: Vec50,
+    /// Factor on each muscle's drive amplitude.
+    pub drive_factor: Vec50,
+    /// How unusual the draws are, per active source.
+    pub deviations: Vec<Deviation>,
+}
+
+/// A subject's limb in one posture.
+#[derive(Debug, Clone)]
+pub struct Limb {
+    /// I (kg·m²).
+    pub inertia: Mat7,
+    /// D (N·m·s/rad).
+    pub damping: Mat7,
+    /// K (N·m/rad).
+    pub stiffness: Mat7,
+    /// M (m).
+    pub moment_arms: Mat7x50,
+    /// Linear hand Jacobian (m/rad), if the model has one.
+    pub hand: Option<Mat3x7>,
+}
+
+fn largest_muscle(z: &[f64; N_MUSCLES]) -> (usize, f64) {
+    z.iter()
+        .enumerate()
+        .map(|(j, v)| (j, *v))
+        .fold((0, 0.0), |a, b| if b.1.abs() > a.1.abs() { b } else { a })
+}
+
+impl Subject {
+    /// The nominal subject (nothing varied).
+    pub fn nominal(model: &Model, index: usize) -> Subject {
+        Subject {
+            index,
+            patient: None,
+            t1_s: model.t1_s,
+            t2_s: model.t2_s,
+            co_contraction: 1.0,
+            damping_factor: 1.0,
+            stiffness_factor: 1.0,
+            moment_arm_factor: Vec50::repeat(1.0),
+            peak_force_factor: Vec50::repeat(1.0),
+            drive_factor: Vec50::repeat(1.0),
+            deviations: Vec::new(),
+        }
+    }
+
+    fn per_muscle(&mut self, source: Source, sd: f64, rng: &mut Rng, what: &str) -> Vec50 {
+        let mut z = [0.0; N_MUSCLES];
+        for v in z.iter_mut() {
+            *v = rng.normal(0.0, 1.0);
+        }
+        let (j, zj) = largest_muscle(&z);
+        let factors = Vec50::from_iterator(z.iter().map(|v| (sd * v).exp()));
+        self.deviations.push(Deviation {
+            source,
+            z: zj.abs(),
+            detail: format!("{} {what} × {:.2}", crate::dof::MUSCLE_NAMES[j], factors[j]),
+        });
+        factors
+    }
+
+    fn draw(&mut self, source: Source, model: &Model, rng: &mut Rng) -> Result<()> {
+        match source {
+            Source::TimeConstants => {
+                let mut worst = (0usize, 0.0f64);
+                for j in 0..N_MUSCLES {
+                    let (z1, z2) = (rng.normal(0.0, 1.0), rng.normal(0.0, 1.0));
+                    self.t1_s[j] = (model.t1_s[j] * (1.0 + TIME_CONSTANT_REL_SD * z1)).max(1e-3);
+                    self.t2_s[j] = (model.t2_s[j] * (1.0 + TIME_CONSTANT_REL_SD * z2)).max(1e-3);
+                    for z in [z1, z2] {
+                        if z.abs() > worst.1.abs() {
+                            worst = (j, z);
+                        }
+                    }
+                }
+                self.deviations.push(Deviation {
+                    source,
+                    z: worst.1.abs(),
+                    detail: format!(
+                        "{} t1 {:.1} ms, t2 {:.1} ms",
+                        crate::dof::MUSCLE_NAMES[worst.0],
+                        1e3 * self.t1_s[worst.0],
+                        1e3 * self.t2_s[worst.0]
+                    ),
+                });
+            }
+            Source::BodySize => self.draw_body(rng)?,
+            Source::CoContraction => {
+                let u = rng.uniform();
+                let (lo, hi) = CO_CONTRACTION_RANGE;
+                self.co_contraction = (lo.ln() + u * (hi.ln() - lo.ln())).exp();
+                self.deviations.push(Deviation {
+                    source,
+                    z: crate::stats::normal_quantile(u.clamp(1e-12, 1.0 - 1e-12)).abs(),
+                    detail: format!(
+                        "co-contraction: K × {:.2}, D × {:.2}",
+                        self.co_contraction,
+                        self.co_contraction.sqrt()
+                    ),
+                });
+            }
+            Source::MomentArms => {
+                self.moment_arm_factor = self.per_muscle(source, MOMENT_ARM_LOG_SD, rng, "moment arms")
+            }
+            Source::PeakForces => {
+                self.peak_force_factor = self.per_muscle(source, PEAK_FORCE_LOG_SD, rng, "peak force")
+            }
+            Source::Drive => self.drive_factor = self.per_muscle(source, DRIVE_LOG_SD, rng, "drive"),
+            Source::Impedance => {
+                let (z1, z2) = (rng.normal(0.0, 1.0), rng.normal(0.0, 1.0));
+                self.damping_factor = (IMPEDANCE_LOG_SD * z1).exp();
+                self.stiffness_factor = (IMPEDANCE_LOG_SD * z2).exp();
+                self.deviations.push(Deviation {
+                    source,
+                    z: z1.abs().max(z2.abs()),
+                    detail: format!("D × {:.2}, K × {:.2}", self.damping_factor, self.stiffness_factor),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn draw_body(&mut self, rng: &mut Rng) -> Result<()> {
+        let sex = if rng.uniform() < 0.5 { Sex::Female } else { Sex::Male };
+        let k = usize::from(sex == Sex::Male);
+        // Truncated to the plausible ranges by redrawing (they lie beyond ±6 SD, so this almost never loops).
+        let (mut zs, mut stature) = (0.0, 0.0);
+        for _ in 0..1000 {
+            zs = rng.normal(0.0, 1.0);
+            stature = STATURE_M[k].0 + STATURE_M[k].1 * zs;
+            if (STATURE_RANGE_M.0..=STATURE_RANGE_M.1).contains(&stature) {
+                break;
+            }
+        }
+        let (mut zb, mut mass) = (0.0, 0.0);
+        for _ in 0..1000 {
+            zb = rng.normal(0.0, 1.0);
+            mass = BMI[k].0 * (BMI[k].1 * zb).exp() * stature * stature;
+            if (MASS_RANGE_KG.0..=MASS_RANGE_KG.1).contains(&mass) {
+                break;
+            }
+        }
+        self.patient = Some(Patient {
+            stature_m: stature,
+            mass_kg: Some(mass),
+            sex: Some(sex),
+        });
+        self.deviations.push(Deviation {
+            source: Source::BodySize,
+            z: zs.abs().max(zb.abs()),
+            detail: format!("{} {:.2} m, {:.0} kg", sex.name(), stature, mass),
+        });
+        Ok(())
+    }
+
+    /// The subject's kinematic chain (body size applied), or `None` to use the model's.
+    pub fn chain(&self, model: &Model) -> Result<Option<Chain>> {
+        match (&self.patient, &model.chain) {
+            (Some(p), Some(base)) => Ok(Some(Chain::upper_limb(p.anthropometry(base.anthropometry())?))),
+            (Some(_), None) => Err(Error::ModelLacks {
+                model: model.name.clone(),
+                message: "has no kinematic chain: the body-size source recomputes inertia from one".into(),
+            }),
+            (None, _) => Ok(None),
+        }
+    }
+
+    /// The subject's limb in `posture` of `model`; `chain` is [`Subject::chain`]'s.
+    pub fn limb(&self, model: &Model, posture: &Posture, chain: Option<&Chain>) -> Limb {
+        let (inertia, hand, size) = match (chain, &model.chain) {
+            (Some(c), Some(base)) => (
+                c.inertia(&posture.angles_rad),
+                Some(
+                    c.hand_jacobian(&posture.angles_rad)
+                        .fixed_view::<3, 7>(0, 0)
+                        .into_owned(),
+                ),
+                c.anthropometry().stature_m / base.anthropometry().stature_m,
+            ),
+            _ => (posture.inertia, posture.hand_linear_jacobian(), 1.0),
+        };
+        let mut moment_arms = posture.moment_arms * size;
+        for (j, mut col) in moment_arms.column_iter_mut().enumerate() {
+            col *= self.moment_arm_factor[j];
+        }
+        Limb {
+            inertia,
+            damping: posture.damping * (self.damping_factor * self.co_contraction.sqrt()),
+            stiffness: posture.stiffness * (self.stiffness_factor * self.co_contraction),
+            moment_arms,
+            hand,
+        }
+    }
+
+    /// The subject's force response C_j h_j(ω) (N/MVC) times its drive factor at ω (rad/s).
+    pub fn force(&self, model: &Model, omega: f64) -> crate::dof::CVec50 {
+        let peak = model
+            .peak_forces()
+            .component_mul(&self.peak_force_factor)
+            .component_mul(&self.drive_factor);
+        crate::propagation::force_response(&peak, &self.t1_s, &self.t2_s, omega)
+    }
+}

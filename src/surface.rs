@@ -7,7 +7,9 @@
 //! the fitted ranges, and depends only on the coordinates the muscle spans. A muscle may be piecewise: its
 //! conditional path points (TMAJ and LAT1–3 about `elv_angle` and `shoulder_rot`, BRA about
 //! `elbow_flexion`, PT about `pro_sup`) switch on and off at fixed coordinate values, where length and moment
-//! arms jump; each piece is a box of coordinates with its own polynomial.
+//! arms jump; each piece is a box of coordinates with its own polynomial. Boxes may also cut a coordinate
+//! without such a point (the fitter's grid over the shoulder's coordinates, where OpenSim's wrap objects make
+//! moment arms vary steeply); L is then discontinuous at those cuts too, by the fit's error.
 //!
 //! # File format (`moment_arm_surface.csv`)
 //! `#` comment lines (the provenance), then comma-separated records, each starting with its kind:
@@ -271,6 +273,168 @@ impl Piece {
 struct MuscleSurface {
     spanned: Vec<usize>,
     pieces: Vec<Piece>,
+    /// The piece of each cell of the grid the pieces' boundaries make (empty for one piece).
+    cells: PieceCells,
+}
+
+/// The grid the boundaries of a muscle's pieces make, and the piece (the first listed) of each of its cells:
+/// finding a q's piece costs a few comparisons per cut coordinate instead of a test of every box.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct PieceCells {
+    /// (coordinate, its boundaries inside the fitted range, ascending, stride of the cell index).
+    cuts: Vec<(usize, Vec<f64>, usize)>,
+    /// The piece of each cell (index = Σ interval · stride).
+    piece: Vec<u8>,
+}
+
+impl PieceCells {
+    fn new(pieces: &[Piece], ranges: &[CoordinateRange; N_COORDINATES]) -> PieceCells {
+        if pieces.len() <= 1 {
+            return PieceCells::default();
+        }
+        let mut cuts = Vec::new();
+        let mut stride = 1;
+        for k in 0..N_COORDINATES {
+            let mut v: Vec<f64> = pieces
+                .iter()
+                .flat_map(|p| [p.lo[k], p.hi[k]])
+                .filter(|&c| c > ranges[k].min_rad && c < ranges[k].max_rad)
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            if !v.is_empty() {
+                let n = v.len() + 1;
+                cuts.push((k, v, stride));
+                stride *= n;
+            }
+        }
+        // A cell's interior lies in every box that contains its centre (the boxes' sides are among the cuts).
+        let piece = (0..stride)
+            .map(|cell| {
+                let mut centre: [f64; N_COORDINATES] =
+                    std::array::from_fn(|k| 0.5 * (ranges[k].min_rad + ranges[k].max_rad));
+                for (k, v, s) in &cuts {
+                    let i = (cell / s) % (v.len() + 1);
+                    let lo = if i == 0 { ranges[*k].min_rad } else { v[i - 1] };
+                    let hi = if i == v.len() { ranges[*k].max_rad } else { v[i] };
+                    centre[*k] = 0.5 * (lo + hi);
+                }
+                pieces
+                    .iter()
+                    .position(|p| p.contains(&centre))
+                    .unwrap_or(pieces.len() - 1) as u8
+            })
+            .collect();
+        PieceCells { cuts, piece }
+    }
+
+    /// The piece of q (in range); `None` if q lies on a boundary, where the first listed box containing it
+    /// decides.
+    #[inline]
+    fn find(&self, q: &[f64; N_COORDINATES]) -> Option<u8> {
+        let mut cell = 0;
+        for (k, v, stride) in &self.cuts {
+            let x = q[*k];
+            let mut i = 0;
+            for &c in v {
+                if x == c {
+                    return None;
+                }
+                i += usize::from(x > c);
+            }
+            cell += i * stride;
+        }
+        Some(self.piece[cell])
+    }
+}
+
+/// A validated piece before its basis is chosen: its box, its terms and the index of its monomial closure.
+struct Draft {
+    lo: [f64; N_COORDINATES],
+    hi: [f64; N_COORDINATES],
+    terms: Vec<(Exponents, f64)>,
+    closure: usize,
+}
+
+/// The bases to evaluate and the basis of each closure (pass 2 of [`MomentArmSurface::parse`]).
+fn share_bases(
+    closures: &[std::collections::BTreeSet<Exponents>],
+    drafts: &[(Vec<usize>, Vec<Draft>)],
+    inv_half_width: &[f64; N_COORDINATES],
+) -> (Vec<Basis>, Vec<usize>) {
+    // Pass 2: share bases. Largest first, a set of monomials is evaluated within a kept superset when that
+    // costs its pieces at most two multiply-adds more per own monomial than the evaluation it saves.
+    let slope_cost = |basis: &Basis, closure: usize| -> usize {
+        drafts
+            .iter()
+            .flat_map(|(spanned, pieces)| pieces.iter().map(move |p| (spanned, p)))
+            .filter(|(_, p)| p.closure == closure)
+            .map(|(spanned, p)| {
+                let (_, slopes) = basis.coefficients(&p.terms, spanned, inv_half_width);
+                slopes.iter().map(|(_, _, c)| c.len()).sum::<usize>()
+            })
+            .sum()
+    };
+    let mut by_size: Vec<usize> = (0..closures.len()).collect();
+    by_size.sort_by_key(|&i| (std::cmp::Reverse(closures[i].len()), i));
+    let mut kept: Vec<(usize, Basis)> = Vec::new();
+    let mut basis_of = vec![0usize; closures.len()];
+    for &c in &by_size {
+        let own = Basis::graded(&closures[c]);
+        let own_cost = slope_cost(&own, c) + 2 * own.len();
+        let host = kept
+            .iter()
+            .enumerate()
+            .filter(|(_, (k, _))| closures[c].is_subset(&closures[*k]))
+            .map(|(i, (_, basis))| (slope_cost(basis, c), i))
+            .filter(|(cost, _)| *cost <= own_cost)
+            .min();
+        basis_of[c] = match host {
+            Some((_, i)) => i,
+            None => {
+                kept.push((c, own));
+                kept.len() - 1
+            }
+        };
+    }
+    (kept.into_iter().map(|(_, b)| b).collect(), basis_of)
+}
+
+/// Every muscle's pieces with their coefficients in their basis, and the grid of its pieces (pass 3).
+fn assemble_muscles(
+    drafts: Vec<(Vec<usize>, Vec<Draft>)>,
+    bases: &[Basis],
+    basis_of: &[usize],
+    ranges: &[CoordinateRange; N_COORDINATES],
+    inv_half_width: &[f64; N_COORDINATES],
+) -> Vec<MuscleSurface> {
+    let mut muscles = Vec::with_capacity(N_MUSCLES);
+    for (spanned, drafts) in drafts {
+        let pieces: Vec<Piece> = drafts
+            .into_iter()
+            .map(|d| {
+                let index = basis_of[d.closure];
+                let (length, slopes) = bases[index].coefficients(&d.terms, &spanned, inv_half_width);
+                let mut slope = Vec::new();
+                let mut slope_ranges = Vec::new();
+                for (constant, first, coefficients) in slopes {
+                    slope_ranges.push((constant, first, coefficients.len()));
+                    slope.extend_from_slice(&coefficients);
+                }
+                Piece {
+                    lo: d.lo,
+                    hi: d.hi,
+                    basis: index,
+                    length,
+                    slope_ranges,
+                    slope,
+                }
+            })
+            .collect();
+        let cells = PieceCells::new(&pieces, ranges);
+        muscles.push(MuscleSurface { spanned, pieces, cells });
+    }
+    muscles
 }
 
 /// The fitted moment-arm surface of all 50 muscles; see the [module docs](self) for the model and file format.
@@ -283,8 +447,9 @@ pub struct MomentArmSurface {
     inv_half_width: [f64; N_COORDINATES],
     bases: Vec<Basis>,
     muscles: Vec<MuscleSurface>,
-    /// All (muscle, piece) pairs sorted by basis, so that an evaluation computes each basis once.
-    order: Vec<(u8, u8)>,
+    /// The muscles sorted by the basis of their first piece, so that an evaluation computes each basis once
+    /// (pieces of one muscle share a basis unless their terms differ; then a basis may be computed again).
+    order: Vec<u8>,
     n_terms: usize,
 }
 
@@ -649,12 +814,6 @@ impl MomentArmSurface {
         let inv_half_width: [f64; N_COORDINATES] =
             std::array::from_fn(|k| 2.0 / (ranges[k].max_rad - ranges[k].min_rad));
         // Pass 1: validate, and the closure of every piece.
-        struct Draft {
-            lo: [f64; N_COORDINATES],
-            hi: [f64; N_COORDINATES],
-            terms: Vec<(Exponents, f64)>,
-            closure: usize,
-        }
         let mut closures: Vec<std::collections::BTreeSet<Exponents>> = Vec::new();
         let mut drafts: Vec<(Vec<usize>, Vec<Draft>)> = Vec::with_capacity(N_MUSCLES);
         let mut n_terms = 0;
@@ -707,74 +866,10 @@ impl MomentArmSurface {
             drafts.push((b.spanned, pieces));
         }
 
-        // Pass 2: share bases. Largest first, a set of monomials is evaluated within a kept superset when that
-        // costs its pieces at most two multiply-adds more per own monomial than the evaluation it saves.
-        let slope_cost = |basis: &Basis, closure: usize| -> usize {
-            drafts
-                .iter()
-                .flat_map(|(spanned, pieces)| pieces.iter().map(move |p| (spanned, p)))
-                .filter(|(_, p)| p.closure == closure)
-                .map(|(spanned, p)| {
-                    let (_, slopes) = basis.coefficients(&p.terms, spanned, &inv_half_width);
-                    slopes.iter().map(|(_, _, c)| c.len()).sum::<usize>()
-                })
-                .sum()
-        };
-        let mut by_size: Vec<usize> = (0..closures.len()).collect();
-        by_size.sort_by_key(|&i| (std::cmp::Reverse(closures[i].len()), i));
-        let mut kept: Vec<(usize, Basis)> = Vec::new();
-        let mut basis_of = vec![0usize; closures.len()];
-        for &c in &by_size {
-            let own = Basis::graded(&closures[c]);
-            let own_cost = slope_cost(&own, c) + 2 * own.len();
-            let host = kept
-                .iter()
-                .enumerate()
-                .filter(|(_, (k, _))| closures[c].is_subset(&closures[*k]))
-                .map(|(i, (_, basis))| (slope_cost(basis, c), i))
-                .filter(|(cost, _)| *cost <= own_cost)
-                .min();
-            basis_of[c] = match host {
-                Some((_, i)) => i,
-                None => {
-                    kept.push((c, own));
-                    kept.len() - 1
-                }
-            };
-        }
-        let bases: Vec<Basis> = kept.into_iter().map(|(_, b)| b).collect();
-
-        let mut muscles = Vec::with_capacity(N_MUSCLES);
-        for (spanned, drafts) in drafts {
-            let pieces = drafts
-                .into_iter()
-                .map(|d| {
-                    let index = basis_of[d.closure];
-                    let (length, slopes) = bases[index].coefficients(&d.terms, &spanned, &inv_half_width);
-                    let mut slope = Vec::new();
-                    let mut slope_ranges = Vec::new();
-                    for (constant, first, coefficients) in slopes {
-                        slope_ranges.push((constant, first, coefficients.len()));
-                        slope.extend_from_slice(&coefficients);
-                    }
-                    Piece {
-                        lo: d.lo,
-                        hi: d.hi,
-                        basis: index,
-                        length,
-                        slope_ranges,
-                        slope,
-                    }
-                })
-                .collect();
-            muscles.push(MuscleSurface { spanned, pieces });
-        }
-        let mut order: Vec<(u8, u8)> = muscles
-            .iter()
-            .enumerate()
-            .flat_map(|(m, s)| (0..s.pieces.len()).map(move |p| (m as u8, p as u8)))
-            .collect();
-        order.sort_by_key(|&(m, p)| (muscles[m as usize].pieces[p as usize].basis, m, p));
+        let (bases, basis_of) = share_bases(&closures, &drafts, &inv_half_width);
+        let muscles = assemble_muscles(drafts, &bases, &basis_of, &ranges, &inv_half_width);
+        let mut order: Vec<u8> = (0..N_MUSCLES as u8).collect();
+        order.sort_by_key(|&m| (muscles[m as usize].pieces[0].basis, m));
         Ok(MomentArmSurface {
             file: file.to_string(),
             provenance,
@@ -851,12 +946,20 @@ impl MomentArmSurface {
         &self.muscles[m].spanned
     }
 
-    /// The number of pieces of muscle `m` (1 unless conditional path points split its range).
+    /// The number of pieces of muscle `m` (1 unless conditional path points or the fitter's grid split its range).
     ///
     /// # Panics
     /// If `m >= 50`.
     pub fn piece_count(&self, m: usize) -> usize {
         self.muscles[m].pieces.len()
+    }
+
+    /// The piece (0-based, in file order) of muscle `m` that applies at q (rad; clamped to the fitted range).
+    ///
+    /// # Panics
+    /// If `m >= 50`.
+    pub fn piece_at(&self, m: usize, q: &[f64; N_COORDINATES]) -> usize {
+        usize::from(self.active_pieces(q)[m])
     }
 
     /// The total number of terms (coefficients of L) in the file.
@@ -886,31 +989,32 @@ impl MomentArmSurface {
         let clamped: [f64; N_COORDINATES] =
             std::array::from_fn(|k| q[k].clamp(self.ranges[k].min_rad, self.ranges[k].max_rad));
         std::array::from_fn(|m| {
-            let pieces = &self.muscles[m].pieces;
-            if pieces.len() == 1 {
+            let muscle = &self.muscles[m];
+            if muscle.pieces.len() == 1 {
                 0
             } else {
-                pieces
-                    .iter()
-                    .position(|p| p.contains(&clamped))
-                    .unwrap_or(pieces.len() - 1) as u8
+                muscle.cells.find(&clamped).unwrap_or_else(|| {
+                    muscle
+                        .pieces
+                        .iter()
+                        .position(|p| p.contains(&clamped))
+                        .unwrap_or(muscle.pieces.len() - 1) as u8
+                })
             }
         })
     }
 
-    /// Calls `f(muscle, piece, monomials)` for the active piece of every muscle, each basis evaluated once.
+    /// Calls `f(muscle, piece, monomials)` for the active piece of every muscle, each basis evaluated once (when
+    /// the pieces of a muscle share one, as the fitter writes them).
     #[inline]
     fn for_each_active(&self, q: &[f64; N_COORDINATES], mut f: impl FnMut(usize, &Piece, &[f64; MAX_BASIS_TERMS])) {
         let x = self.normalized(q);
         let active = self.active_pieces(q);
         let mut v = [0.0f64; MAX_BASIS_TERMS];
         let mut current = usize::MAX;
-        for &(m, p) in &self.order {
-            let (m, p) = (m as usize, p as usize);
-            if active[m] as usize != p {
-                continue;
-            }
-            let piece = &self.muscles[m].pieces[p];
+        for &m in &self.order {
+            let m = m as usize;
+            let piece = &self.muscles[m].pieces[active[m] as usize];
             let basis = &self.bases[piece.basis];
             if piece.basis != current {
                 basis.evaluate(&x, &mut v);

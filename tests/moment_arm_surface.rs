@@ -384,8 +384,8 @@ fn chain_rule_moment_arms_are_minus_dl_dtheta() {
             }
             let fd = -(s.lengths(&qp) - s.lengths(&qm)) / (2.0 * h);
             for j in 0..N_MUSCLES {
-                if s.piece_count(j) > 1 && (fd[j] - m[(i, j)]).abs() > 1e-3 {
-                    continue; // a conditional-point boundary between the two evaluations (a jump in L)
+                if s.piece_at(j, &qp) != s.piece_at(j, &qm) {
+                    continue; // a piece boundary between the two evaluations (L jumps there)
                 }
                 worst = worst.max((fd[j] - m[(i, j)]).abs());
             }
@@ -412,7 +412,16 @@ fn chain_rule_moment_arms_are_minus_dl_dtheta() {
         };
         let mean = -(slope(1.0) - slope(-1.0)) / 2.0;
         for j in 0..N_MUSCLES {
-            if s.piece_count(j) == 1 {
+            let pieces: Vec<usize> = [-3.0, -2.0, -1.0, 1.0, 2.0, 3.0]
+                .iter()
+                .map(|&f| {
+                    let mut th = theta;
+                    th[i] += f * t;
+                    s.piece_at(j, &opensim_coordinates(&th))
+                })
+                .collect();
+            // all six evaluations in one piece (L jumps at a piece boundary)
+            if pieces.iter().all(|&p| p == pieces[0]) {
                 assert!(
                     (mean[j] - m[(i, j)]).abs() < 1e-6,
                     "θ{} {}: {} vs {}",

@@ -84,7 +84,7 @@ import time  # noqa: E402
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import generate_moment_arms as gen  # noqa: E402
 
-FITTER = "tremorplan tools/fit_moment_arm_surface.py v1"
+FITTER = "tremorplan tools/fit_moment_arm_surface.py v2"
 FORMAT = "format,tremorplan-moment-arm-surface,1"
 COORDS = gen.COORDS
 MUSCLES = gen.MUSCLES
@@ -189,23 +189,33 @@ def conditional_splits(osim, model, ranges):
     return out
 
 
-def pieces_of(active, ranges):
-    """Boxes (lo[7], hi[7]) of a muscle's pieces, active intervals first (see the module docstring)."""
+def pieces_of(active, ranges, grid=None):
+    """Boxes (lo[7], hi[7]) of a muscle's pieces, active intervals first (see the module docstring).
+
+    ``grid`` (per coordinate, default 1) further cuts coordinate k into ``grid[k]`` equal intervals; a grid cut
+    closer than a third of an interval to a conditional cut is dropped (no slivers)."""
     per_coord = []
     for k in range(NC):
         lo, hi = ranges[k]
-        if k not in active:
+        n_grid = grid[k] if grid else 1
+        if k not in active and n_grid == 1:
             per_coord.append([(lo, hi)])
             continue
         cuts = {lo, hi}
-        for a, b in active[k]:
+        for a, b in active.get(k, []):
             for v in (a, b):
                 # the .osim file rounds ranges (-1.65806 vs -95.00000003 deg): no slivers at the range ends
                 if lo + SPLIT_TOLERANCE < v < hi - SPLIT_TOLERANCE:
                     cuts.add(v)
+        step = (hi - lo) / n_grid
+        conditional = sorted(cuts)
+        for i in range(1, n_grid):
+            v = lo + i * step
+            if all(abs(v - c) > step / 3 for c in conditional):
+                cuts.add(v)
         cuts = sorted(cuts)
         ivs = list(zip(cuts[:-1], cuts[1:]))
-        is_active = [any(a <= 0.5 * (u + v) <= b for a, b in active[k]) for u, v in ivs]
+        is_active = [any(a <= 0.5 * (u + v) <= b for a, b in active.get(k, [])) for u, v in ivs]
         per_coord.append([iv for iv, f in zip(ivs, is_active) if f] + [iv for iv, f in zip(ivs, is_active) if not f])
     boxes = []
     for combo in itertools.product(*per_coord):
@@ -425,7 +435,31 @@ def eval_global(terms, x, spanned, inv_half):
 # ----------------------------------------------------------------------------------------------
 # candidates and selection
 
+def shoulder_grid(n):
+    """The grid of ``n`` equal intervals in each of the shoulder's coordinates (7-tuple of counts)."""
+    return tuple(n if k in SHOULDER else 1 for k in range(NC))
+
+
+NO_GRID = shoulder_grid(1)
+
+
 def candidates(spanned):
+    """Candidate (term structure, grid): structures are lists of (block coordinates, degree); a grid cuts each
+    shoulder coordinate into equal intervals, one polynomial per box (``pieces_of``)."""
+    out = [(c, NO_GRID) for c in structures(spanned)]
+    s = tuple(spanned)
+    sh = tuple(c for c in s if c in SHOULDER)
+    ef = tuple(c for c in s if c in ELBOW_FOREARM)
+    if sh:
+        # the shoulder's moment arms vary steeply (tens of mm over some tens of degrees) and its wrap objects
+        # make kinks and jumps: boxes with lower degrees beat one polynomial of any degree
+        for n, degrees in ((2, (6, 8)), (3, (5, 6)), (4, (4, 5, 6)), (5, (4, 5))):
+            for d in degrees:
+                out.append(([(sh, d)] + ([(ef, 6)] if ef else []), shoulder_grid(n)))
+    return out
+
+
+def structures(spanned):
     """Candidate term structures: lists of (block coordinates, degree)."""
     s = tuple(spanned)
     sh = tuple(c for c in s if c in SHOULDER)
@@ -460,8 +494,11 @@ def structure_cost(exps, n):
     return sum(1 for e in exps for j in range(n) if e[j] > 0)
 
 
-def describe(structure):
-    return " + ".join("deg %d in (%s)" % (d, " ".join(COORDS[c] for c in cs)) for cs, d in structure)
+def describe(structure, grid=NO_GRID):
+    text = " + ".join("deg %d in (%s)" % (d, " ".join(COORDS[c] for c in cs)) for cs, d in structure)
+    if tuple(grid) != NO_GRID:
+        text += " on a %s grid" % " x ".join("%d" % grid[k] for k in SHOULDER)
+    return text
 
 
 def select(scores, budget, groups):
@@ -531,6 +568,8 @@ def main(argv=None):
                     help="wrapping failure if the wrapped path is this much longer than unwrapped (default 75)")
     ap.add_argument("--cost-budget", type=int, default=10000,
                     help="multiply-adds of one evaluation of all moment arms (default 10000)")
+    ap.add_argument("--max-muscle-terms", type=int, default=6000,
+                    help="coefficients per muscle, pieces x terms (default 6000: keeps the file near 4 MB)")
     ap.add_argument("--out-surface", default="data/models/baker2025/moment_arm_surface.csv")
     ap.add_argument("--out-heldout", default="tests/data/moment_arm_surface_heldout.csv")
     ap.add_argument("--out-errors", default="data/surface/heldout_errors.csv")
@@ -570,7 +609,6 @@ def main(argv=None):
     except gen.InputError as exc:
         sys.stderr.write("error: %s\n" % exc)
         return 1
-    boxes = [pieces_of(active[m], ranges) for m in range(len(MUSCLES))]
 
     lo = np.array([r[0] for r in ranges])
     hi = np.array([r[1] for r in ranges])
@@ -632,7 +670,8 @@ def main(argv=None):
         with open(args.scores_cache, "r", encoding="utf-8") as fh:
             z = json.load(fh)
         if z.get("key") == score_key:
-            cached = [[(c, e, [(tuple(b), d) for b, d in cand], n) for c, e, cand, n in sc] for sc in z["scores"]]
+            cached = [[(c, e, [(tuple(b), d) for b, d in cand], n, g) for c, e, cand, n, g in sc]
+                      for sc in z["scores"]]
             sys.stderr.write("reusing candidate scores from %s\n" % args.scores_cache)
     for m, name in enumerate(MUSCLES):
         if cached is not None:
@@ -642,10 +681,11 @@ def main(argv=None):
         n = len(sp)
         cands = candidates(sp)
         sc = []
-        for cand in cands:
+        for cand, grid in cands:
             exps = term_set(sp, cand)
             sse, nval, okfit = 0.0, 0, True
-            for blo, bhi in boxes[m]:
+            pieces = pieces_of(active[m], ranges, grid)
+            for blo, bhi in pieces:
                 glo = (np.array(blo) - centre) / half
                 ghi = (np.array(bhi) - centre) / half
                 a, b = 0.5 * (ghi - glo)[sp], 0.5 * (ghi + glo)[sp]
@@ -664,7 +704,7 @@ def main(argv=None):
                 sse += float(((rp - data[1][2][va][:, sp, m]) ** 2).sum())
                 nval += int(va.sum()) * n
             if okfit:
-                sc.append((structure_cost(exps, n), sse, cand, nval))
+                sc.append((structure_cost(exps, n) + len(pieces), sse, cand, nval, list(grid)))
         if not sc:
             sys.stderr.write("error: %s: too few valid training samples in a piece for any candidate; "
                              "increase --train\n" % name)
@@ -672,12 +712,21 @@ def main(argv=None):
         scores.append(sc)
         best = min(sc, key=lambda s: s[1])
         sys.stderr.write("%-8s %d candidates; best validation RMS %.3f mm (%s)\n"
-                         % (name, len(sc), 1e3 * math.sqrt(best[1] / max(best[3], 1)), describe(best[2])))
+                         % (name, len(sc), 1e3 * math.sqrt(best[1] / max(best[3], 1)), describe(best[2], best[4])))
     if args.scores_cache and cached is None:
         with open(args.scores_cache, "w", encoding="utf-8") as fh:
-            json.dump({"key": score_key, "scores": [[[c, e, [[list(b), d] for b, d in cand], n]
-                                                      for c, e, cand, n in sc] for sc in scores]}, fh)
+            json.dump({"key": score_key, "scores": [[[c, e, [[list(b), d] for b, d in cand], n, g]
+                                                      for c, e, cand, n, g in sc] for sc in scores]}, fh)
     groups = [int(any(k in SHOULDER for k in spans[m])) for m in range(len(MUSCLES))]
+    # the size of the file: at most --max-muscle-terms coefficients per muscle (pieces x terms)
+    for m in range(len(MUSCLES)):
+        kept = [s for s in scores[m] if len(pieces_of(active[m], ranges, s[4])) * len(term_set(spans[m], s[2]))
+                <= args.max_muscle_terms]
+        if not kept:
+            sys.stderr.write("error: %s: no candidate within --max-muscle-terms %d\n" % (MUSCLES[m],
+                                                                                         args.max_muscle_terms))
+            return 1
+        scores[m] = kept
     choice, mu = select([[(s[0], s[1]) for s in sc] for sc in scores], args.cost_budget, groups)
     # the trade-off the budget makes: total validation RMS against the evaluation cost
     tradeoff = []
@@ -694,11 +743,11 @@ def main(argv=None):
     chosen = []
     for m, name in enumerate(MUSCLES):
         sp = spans[m]
-        cand = scores[m][choice[m]][2]
+        cand, grid = scores[m][choice[m]][2], tuple(scores[m][choice[m]][4])
         exps = term_set(sp, cand)
-        chosen.append((cand, len(exps), scores[m][choice[m]]))
+        chosen.append((cand, len(exps), scores[m][choice[m]], grid))
         pieces = []
-        for blo, bhi in boxes[m]:
+        for blo, bhi in pieces_of(active[m], ranges, grid):
             glo = (np.array(blo) - centre) / half
             ghi = (np.array(bhi) - centre) / half
             a, b = 0.5 * (ghi - glo)[sp], 0.5 * (ghi + glo)[sp]
@@ -867,9 +916,9 @@ def main(argv=None):
         sys.stderr.write("note: computeMomentArm about coordinates a muscle does not span (valid samples): %s\n"
                          % ", ".join(span_violations))
     for m, name in enumerate(MUSCLES):
-        cand, t, s = chosen[m]
+        cand, t, s, grid = chosen[m]
         sys.stderr.write("%-8s %s; %d terms x %d pieces; cost %d; length RMS %.2f mm\n"
-                         % (name, describe(cand), t, len(surface[m]), s[0], len_rms[m]))
+                         % (name, describe(cand, grid), t, len(surface[m]), s[0], len_rms[m]))
     sys.stderr.write("sampling %.0f s, fitting %.0f s, total %.0f s\n" % (t_sample, t_fit, time.time() - t_start))
     return 0
 

@@ -19,7 +19,7 @@ use crate::surface::MomentArmSurface;
 pub const MOMENT_ARM_SCALE_RANGE: (f64, f64) = (0.25, 4.0);
 
 /// A model's moment-arm surface with the rules that turn it into DH moment arms. The surface is parsed on
-/// first use (about 10 ms) and shared by clones.
+/// first use (about 140 ms for baker2025's 82,000 terms in a release build) and shared by clones.
 #[derive(Debug, Clone)]
 pub struct SurfaceMomentArms {
     file: String,

@@ -17,7 +17,7 @@ fn bench(c: &mut Criterion) {
     let problem = Problem::new(&spec, &model).unwrap();
     let planned = plan(&problem).unwrap();
     assert_eq!(problem.cases.len(), 54, "6 postures × 9 frequencies");
-    let on = PlanOnPopulation::new(&problem, &planned.x, &planned.scale);
+    let on = PlanOnPopulation::new(&problem, &planned.x, &planned.scale).unwrap();
     let population = Population {
         subjects: 10_000,
         seed: 1,

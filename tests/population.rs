@@ -134,7 +134,7 @@ fn the_nominal_subject_reproduces_the_planners_evaluation() {
             .unwrap()
             .objective;
         let after = problem.evaluate(&x, &scale).unwrap().objective - cost;
-        let on = PlanOnPopulation::new(&problem, &x, &scale);
+        let on = PlanOnPopulation::new(&problem, &x, &scale).unwrap();
         let s = on.subject(&population(1, vec![]), 0).unwrap();
         println!("{name}: before {} vs {before}, after {} vs {after}", s.before, s.after);
         assert!((s.before / before - 1.0).abs() < 1e-10);
@@ -156,7 +156,7 @@ fn outcomes_are_identical_on_one_and_two_threads() {
     let spec = spec("wrist-stiffness-brace.toml");
     let problem = Problem::new(&spec, &model).unwrap();
     let (x, scale) = designed(&problem);
-    let on = PlanOnPopulation::new(&problem, &x, &scale);
+    let on = PlanOnPopulation::new(&problem, &x, &scale).unwrap();
     let pop = population(300, Source::ALL.to_vec());
     let (one, two) = (outcomes_with_threads(1, &on, &pop), outcomes_with_threads(2, &on, &pop));
     assert_eq!(one, two);
@@ -171,7 +171,7 @@ fn probability_of_benefit_and_95_percent_quantile_converge_within_monte_carlo_er
     let spec = spec("wrist-stiffness-brace.toml");
     let problem = Problem::new(&spec, &model).unwrap();
     let (x, scale) = designed(&problem);
-    let on = PlanOnPopulation::new(&problem, &x, &scale);
+    let on = PlanOnPopulation::new(&problem, &x, &scale).unwrap();
     let mut rows = Vec::new();
     for n in [1000, 10_000] {
         let pop = Population {

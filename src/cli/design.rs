@@ -100,6 +100,41 @@ fn warn_all(console: &mut Console, warnings: &[String]) {
     }
 }
 
+/// The nominal design (the same spec on the nominal model) and the robust one, on a held-out population.
+fn robust_comparison(
+    problem: &Problem,
+    nominal: &Problem,
+    plan: &crate::plan::Plan,
+    population: &crate::population::Population,
+    console: &mut Console,
+) -> Result<crate::plan::population::DesignComparison> {
+    use crate::plan::population::{compare_designs, held_out};
+    let bar = console.progress();
+    let nominal_plan = crate::plan::planner::plan_with(nominal, &bar)?;
+    let words = |devices: &[crate::plan::PlannedDevice]| {
+        devices
+            .iter()
+            .map(|d| format!("{}: {}", d.name, d.describe()))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let designs = vec![
+        (
+            "nominal design".to_string(),
+            nominal_plan.x.clone(),
+            nominal_plan.scale,
+            words(&nominal_plan.devices),
+        ),
+        (
+            format!("robust design ({})", problem.aggregate().short()),
+            plan.x.clone(),
+            plan.scale,
+            words(&plan.devices),
+        ),
+    ];
+    compare_designs(problem, nominal, &designs, &held_out(population))
+}
+
 pub fn design(args: DesignArgs, console: &mut Console) -> Result<Outcome> {
     let model = args.model.load()?;
     let spec = Spec::load(&args.spec)?;
@@ -112,12 +147,23 @@ pub fn design(args: DesignArgs, console: &mut Console) -> Result<Outcome> {
     let problem = Problem::new(&spec, &model)?;
     let bar = console.progress();
     let plan = crate::plan::planner::plan_with(&problem, &bar)?;
+    // A robust design's heatmaps and flags are the nominal model's, and it is compared with the nominal
+    // design on a held-out population.
+    let nominal = Problem::nominal(&spec, &model)?;
+    let robust = match &spec.population {
+        Some(p) if problem.is_population() => Some(robust_comparison(&problem, &nominal, &plan, p, console)?),
+        _ => None,
+    };
+    if let Some(r) = &robust {
+        console.print(&r.markdown(&spec.objective.aggregate.describe(), spec.flags.relative_threshold))?;
+    }
     if let Some(folder) = &mut folder {
         write_plan(
             folder,
             PlanOutputs {
                 command: "design",
-                problem: &problem,
+                problem: &nominal,
+                robust: robust.as_ref(),
                 devices: &plan.devices,
                 x_after: &plan.x,
                 scale_after: &plan.scale,
@@ -153,7 +199,7 @@ pub fn evaluate(args: EvaluateArgs, console: &mut Console) -> Result<Outcome> {
         .as_deref()
         .map(|d| OutputDir::create(d, "evaluate"))
         .transpose()?;
-    let problem = Problem::new(&spec, &model)?;
+    let problem = Problem::nominal(&spec, &model)?;
     let mut x = Vec::new();
     for v in &problem.vars {
         let d = &spec.devices[v.device];
@@ -208,6 +254,7 @@ pub fn evaluate(args: EvaluateArgs, console: &mut Console) -> Result<Outcome> {
                 solver: None,
                 solver_summary: None,
                 warnings: &warnings,
+                robust: None,
             },
         )?;
     }
@@ -225,7 +272,7 @@ pub fn evaluate(args: EvaluateArgs, console: &mut Console) -> Result<Outcome> {
 pub fn screen_cmd(args: ScreenArgs, console: &mut Console) -> Result<Outcome> {
     let model = args.model.load()?;
     let spec = Spec::load(&args.spec)?;
-    let problem = Problem::new(&spec, &model)?;
+    let problem = Problem::nominal(&spec, &model)?;
     if problem.vars.is_empty() {
         return Err(Error::Invalid {
             location: Location::file(spec.path.display().to_string()),

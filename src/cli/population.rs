@@ -210,7 +210,9 @@ pub fn run(args: PopulationArgs, console: &mut Console) -> Result<Outcome> {
         }
     }
     let problem = Problem::new(&spec, &model)?;
-    population.validate(crate::plan::population::bytes_per_subject(&problem))?;
+    // A robust spec is designed over its [population]; every plan is evaluated on the nominal view.
+    let nominal_problem = Problem::nominal(&spec, &model)?;
+    population.validate(crate::plan::population::bytes_per_subject(&nominal_problem))?;
     let mut folder = args
         .out
         .as_deref()
@@ -221,18 +223,18 @@ pub fn run(args: PopulationArgs, console: &mut Console) -> Result<Outcome> {
         None => plan_spec(&problem, console)?,
     };
     let nominal = crate::plan::compare(
-        &problem,
+        &nominal_problem,
         &vec![0.0; input.x.len()],
         &Problem::no_reduction(),
         &input.x,
         &input.scale,
     )?;
-    let on = PlanOnPopulation::new(&problem, &input.x, &input.scale);
+    let on = PlanOnPopulation::new(&nominal_problem, &input.x, &input.scale)?;
     let bar = console.progress();
     let started = std::time::Instant::now();
     let outcomes = on.evaluate(&population, &bar)?;
     let elapsed = started.elapsed();
-    let summary = summarize(&problem, &population, &outcomes)?;
+    let summary = summarize(&nominal_problem, &population, &outcomes)?;
     let outputs = PopulationOutputs {
         provenance: Provenance::of(&model),
         plan_source: input.source.clone(),
@@ -244,7 +246,7 @@ pub fn run(args: PopulationArgs, console: &mut Console) -> Result<Outcome> {
     console.note(&format!(
         "evaluated {} subjects × {} cases in {:.2} s",
         population.subjects,
-        problem.cases.len(),
+        nominal_problem.cases.len(),
         elapsed.as_secs_f64()
     ));
     let mut text = summary_text(&outputs);

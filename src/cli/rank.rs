@@ -84,7 +84,7 @@ pub fn run(args: RankArgs, console: &mut Console) -> Result<Outcome> {
         output,
         weights,
     );
-    let problem = Problem::new(&spec, &model)?;
+    let problem = Problem::nominal(&spec, &model)?;
     let rows = rank(&problem, args.by)?;
     let prov = Provenance::of(&model);
     let bytes = render_rows(&rows, args.output.format, &prov, &())?;

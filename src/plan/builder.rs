@@ -59,6 +59,7 @@ impl Spec {
                 flags: FlagOptions::default(),
                 solver: SolverOptions::default(),
                 postures_location: Location::file("<built in Rust>"),
+                population: None,
             },
         }
     }

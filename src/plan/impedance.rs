@@ -192,23 +192,89 @@ fn starts(problem: &Problem) -> Vec<(String, Vec<f64>)> {
 
 /// The convex model's value at a step (Jacobians in the step's variables).
 pub fn model_value(terms: &[Term], aggregate: Aggregate, step: &[f64], cost: &[f64]) -> f64 {
-    let mut value = match aggregate {
-        Aggregate::MeanSquare => 0.0,
-        Aggregate::WorstCase => f64::NEG_INFINITY,
-    };
-    for t in terms {
+    let items = terms.iter().map(|t| {
         let r2: f64 = (0..t.rho.len())
             .map(|i| {
                 let v = t.rho[i] + t.jac.iter().zip(step).map(|(col, s)| col[i] * s).sum::<f64>();
                 v * v
             })
             .sum();
-        match aggregate {
-            Aggregate::MeanSquare => value += t.weight * r2,
-            Aggregate::WorstCase => value = value.max(r2.sqrt()),
+        (t.group, t.weight, r2)
+    });
+    let groups = terms.iter().map(|t| t.group + 1).max().unwrap_or(1);
+    let value = super::objective::aggregate(items, aggregate, groups);
+    value.max(0.0) + cost.iter().zip(step).map(|(c, s)| c * s).sum::<f64>()
+}
+
+/// Rows r_e(v) = √λ_e (e_0 + Σ_a e_a v_a) with Σ_e r_e² = [1; v]ᵀ G [1; v], from the eigen-decomposition of a
+/// positive semi-definite (n + 1)×(n + 1) Gram matrix G (`None` if it does not converge).
+fn gram_rows(gram: nalgebra::DMatrix<f64>, n: usize) -> Option<Vec<(Row, f64)>> {
+    let eig = nalgebra::SymmetricEigen::try_new(gram, f64::EPSILON, 10_000)?;
+    Some(
+        (0..=n)
+            .filter(|&e| eig.eigenvalues[e] > 0.0)
+            .map(|e| {
+                let sq = eig.eigenvalues[e].sqrt();
+                let v = eig.eigenvectors.column(e);
+                ((0..n).map(|a| (a, sq * v[a + 1])).collect(), sq * v[0])
+            })
+            .collect(),
+    )
+}
+
+/// The CVaR model (Rockafellar–Uryasev): minimize t + Σ_s u_s / ((1 − α) N) + costs subject to u_s ≥ 0 and
+/// Φ_s(v) ≤ t + u_s per subject, Φ_s(v) = Σ_terms c ‖ρ + J v‖² written through its (n + 1)-square Gram
+/// matrix as the rotated cone ‖(2 r(v), z − 1)‖ ≤ z + 1 with z = t + u_s. Returns the program and t's index.
+fn cvar_program(terms: &[Term], alpha: f64, n: usize, extra: usize, cost: &[f64], s: f64) -> (ConicProgram, usize) {
+    let groups = terms.iter().map(|t| t.group + 1).max().unwrap_or(1);
+    let t_idx = n + extra;
+    let mut prog = ConicProgram::new(n + extra + 1 + groups);
+    prog.add_linear(t_idx, 1.0);
+    for a in 0..n {
+        prog.add_linear(a, cost[a] / s);
+    }
+    let mut grams = vec![nalgebra::DMatrix::<f64>::zeros(n + 1, n + 1); groups];
+    for tm in terms {
+        let cols: Vec<&[f64]> = std::iter::once(tm.rho.as_slice())
+            .chain(tm.jac.iter().take(n).map(|c| c.as_slice()))
+            .collect();
+        let g = &mut grams[tm.group];
+        for a in 0..=n {
+            for b in a..=n {
+                let v = tm.weight * dot(cols[a], cols[b]) / s;
+                g[(a, b)] += v;
+                if a != b {
+                    g[(b, a)] += v;
+                }
+            }
         }
     }
-    value.max(0.0) + cost.iter().zip(step).map(|(c, s)| c * s).sum::<f64>()
+    for (group, gram) in grams.into_iter().enumerate() {
+        // Should the eigen-decomposition fail, the subject's residual rows themselves (exact, only longer).
+        let rows = gram_rows(gram, n).unwrap_or_else(|| {
+            terms
+                .iter()
+                .filter(|t| t.group == group)
+                .flat_map(|t| {
+                    let c = (t.weight / s).sqrt();
+                    (0..t.rho.len())
+                        .map(move |i| ((0..n).map(|a| (a, c * t.jac[a][i])).collect(), c * t.rho[i]))
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        });
+        let u = t_idx + 1 + group;
+        prog.add_linear(u, 1.0 / ((1.0 - alpha) * groups as f64));
+        prog.le(vec![(u, -1.0)], 0.0);
+        let z: Row = vec![(t_idx, 1.0), (u, 1.0)];
+        let mut cone: Vec<(Row, f64)> = rows
+            .into_iter()
+            .map(|(r, c)| (r.into_iter().map(|(a, v)| (a, 2.0 * v)).collect(), 2.0 * c))
+            .collect();
+        cone.push((z.clone(), -1.0));
+        prog.soc(z, 1.0, cone);
+    }
+    (prog, t_idx)
 }
 
 /// The convex model of the objective over the first `n` variables of a program with `n + extra` variables
@@ -224,7 +290,11 @@ pub fn objective_program(
 ) -> (ConicProgram, Option<usize>) {
     let s = if scale > 0.0 && scale.is_finite() { scale } else { 1.0 };
     match aggregate {
-        Aggregate::MeanSquare => {
+        Aggregate::Cvar { alpha } => {
+            let (prog, t) = cvar_program(terms, alpha, n, extra, cost, s);
+            (prog, Some(t))
+        }
+        Aggregate::MeanSquare | Aggregate::Expected => {
             let total = n + extra;
             let mut prog = ConicProgram::new(total);
             let mut p = vec![vec![0.0; total]; total];
@@ -261,23 +331,14 @@ pub fn objective_program(
                 let cols: Vec<&[f64]> = std::iter::once(tm.rho.as_slice())
                     .chain(tm.jac.iter().take(n).map(|c| c.as_slice()))
                     .collect();
-                let gram = (tm.rho.len() > m)
-                    .then(|| nalgebra::DMatrix::from_fn(m, m, |a, b| dot(cols[a], cols[b]) / (s * s)));
-                let eig = gram.and_then(|g| nalgebra::SymmetricEigen::try_new(g, f64::EPSILON, 10_000));
-                let rows: Vec<(Row, f64)> = if let Some(eig) = eig {
-                    (0..m)
-                        .filter(|&e| eig.eigenvalues[e] > 0.0)
-                        .map(|e| {
-                            let sq = eig.eigenvalues[e].sqrt();
-                            let v = eig.eigenvectors.column(e);
-                            ((0..n).map(|a| (a, sq * v[a + 1])).collect(), sq * v[0])
-                        })
-                        .collect()
-                } else {
-                    (0..tm.rho.len())
-                        .map(|i| ((0..n).map(|a| (a, tm.jac[a][i] / s)).collect(), tm.rho[i] / s))
-                        .collect()
-                };
+                let rows: Vec<(Row, f64)> = (tm.rho.len() > m)
+                    .then(|| nalgebra::DMatrix::from_fn(m, m, |a, b| dot(cols[a], cols[b]) / (s * s)))
+                    .and_then(|g| gram_rows(g, n))
+                    .unwrap_or_else(|| {
+                        (0..tm.rho.len())
+                            .map(|i| ((0..n).map(|a| (a, tm.jac[a][i] / s)).collect(), tm.rho[i] / s))
+                            .collect()
+                    });
                 prog.soc(vec![(t_idx, 1.0)], 0.0, rows);
             }
             (prog, Some(t_idx))

@@ -21,6 +21,8 @@ use crate::dof::{Vec50, N_MUSCLES};
 /// One residual term with its Jacobian.
 #[derive(Debug, Clone)]
 pub struct Term {
+    /// The subject it belongs to (CVaR aggregates per subject; 0 on the nominal model).
+    pub group: usize,
     /// Scenario weight c_s (mean-square aggregation).
     pub weight: f64,
     /// Residual ρ.
@@ -77,13 +79,39 @@ pub fn residual_scale_derivative(drive: &Drive, sqrt_w: f64, y: &[Complex64], j:
     residual(drive, sqrt_w, y, &unit)
 }
 
-/// Aggregates terms into Φ.
-pub fn aggregate(terms: impl IntoIterator<Item = (f64, f64)>, how: Aggregate) -> f64 {
-    // Items are (weight c_s, ‖ρ‖²).
+/// Aggregates terms into Φ; items are (subject, weight c_s, ‖ρ‖²), `subjects` the number of subjects.
+pub fn aggregate(terms: impl IntoIterator<Item = (usize, f64, f64)>, how: Aggregate, subjects: usize) -> f64 {
     match how {
-        Aggregate::MeanSquare => terms.into_iter().map(|(c, r2)| c * r2).sum(),
-        Aggregate::WorstCase => terms.into_iter().map(|(_, r2)| r2.sqrt()).fold(0.0, f64::max),
+        Aggregate::MeanSquare | Aggregate::Expected => terms.into_iter().map(|(_, c, r2)| c * r2).sum(),
+        Aggregate::WorstCase => terms.into_iter().map(|(_, _, r2)| r2.sqrt()).fold(0.0, f64::max),
+        Aggregate::Cvar { alpha } => {
+            let mut per = vec![0.0; subjects.max(1)];
+            for (s, c, r2) in terms {
+                per[s] += c * r2;
+            }
+            cvar(&mut per, alpha)
+        }
     }
+}
+
+/// The conditional value at risk of a sample at level α: the mean of its worst (1 − α) share, the largest
+/// values counted whole and the boundary one by its fraction, which is the minimum over t of
+/// `t + Σ (v − t)₊ / ((1 − α) N)` (Rockafellar and Uryasev 2000).
+///
+/// ```
+/// use tremorplan::plan::objective::cvar;
+/// assert_eq!(cvar(&mut [1.0, 4.0, 2.0, 3.0], 0.5), 3.5);
+/// assert_eq!(cvar(&mut [1.0, 4.0, 2.0, 3.0], 0.9), 4.0);
+/// ```
+pub fn cvar(values: &mut [f64], alpha: f64) -> f64 {
+    values.sort_by(|a, b| b.total_cmp(a));
+    let m = (1.0 - alpha) * values.len() as f64;
+    let whole = (m.floor() as usize).min(values.len());
+    let mut sum: f64 = values[..whole].iter().sum();
+    if whole < values.len() {
+        sum += (m - whole as f64) * values[whole];
+    }
+    sum / m
 }
 
 /// The tremor amplitude of an output (rad or m) from its residual: ‖ρ‖ / √w for the uniform drive is the RMS

@@ -191,7 +191,25 @@ pub fn plan_with(problem: &Problem, progress: &dyn crate::progress::Progress) ->
             }
         ));
     }
-    let comparison = compare(problem, &vec![0.0; x.len()], &Problem::no_reduction(), &x, &scale)?;
+    // Flags of a robust design are those of the nominal model (a population's cases are not postures).
+    let nominal_view;
+    let flags_problem = if problem.is_population() {
+        nominal_view = Problem::nominal(problem.spec, problem.model)?;
+        let before = problem
+            .evaluate(&vec![0.0; x.len()], &Problem::no_reduction())?
+            .objective;
+        let after = problem.evaluate(&x, &scale)?.objective;
+        summary.push_str(&format!(
+            " Designed on {} subjects for the {}: {before:.4e} -> {after:.4e} ({:+.1} %); flags and heatmaps are on the nominal model.",
+            problem.subjects,
+            problem.aggregate().describe(),
+            100.0 * (after / before - 1.0)
+        ));
+        &nominal_view
+    } else {
+        problem
+    };
+    let comparison = compare(flags_problem, &vec![0.0; x.len()], &Problem::no_reduction(), &x, &scale)?;
     let mut devices = impedance_devices(problem, &x);
     devices.extend(planned_drive_devices(problem, &scale));
     Ok(Plan {

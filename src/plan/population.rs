@@ -80,8 +80,14 @@ pub fn bytes_per_subject(problem: &Problem) -> u64 {
 }
 
 impl<'a> PlanOnPopulation<'a> {
-    /// The plan at impedance magnitudes `x` and drive scale factors `scale` (1 − r_j).
-    pub fn new(problem: &'a Problem<'a>, x: &[f64], scale: &Vec50) -> PlanOnPopulation<'a> {
+    /// The plan at impedance magnitudes `x` and drive scale factors `scale` (1 − r_j), on a problem's nominal
+    /// view ([`Problem::nominal`]; a problem compiled over a population is an error).
+    pub fn new(problem: &'a Problem<'a>, x: &[f64], scale: &Vec50) -> Result<PlanOnPopulation<'a>> {
+        if problem.is_population() {
+            return Err(Error::Numerical(
+                "a plan is evaluated on a population through the spec's nominal problem (Problem::nominal)".into(),
+            ));
+        }
         let added = problem
             .cases
             .iter()
@@ -107,12 +113,12 @@ impl<'a> PlanOnPopulation<'a> {
                 None => postures.push((c.posture, vec![k])),
             }
         }
-        PlanOnPopulation {
+        Ok(PlanOnPopulation {
             problem,
             scale: *scale,
             added,
             postures,
-        }
+        })
     }
 
     /// The outcome of subject `index` of `population`.
@@ -426,5 +432,136 @@ pub fn output_labels(problem: &Problem) -> Vec<String> {
     match problem.spec.objective.output {
         Output::Hand => ["hand x", "hand y", "hand z"].map(String::from).to_vec(),
         _ => DOF_NAMES.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+/// One design evaluated on a held-out population.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignOnPopulation {
+    /// `nominal design` or `robust design (...)`.
+    pub label: String,
+    /// The devices in words.
+    pub devices: String,
+    /// Relative change of the objective on the nominal model.
+    pub nominal_change: f64,
+    /// The spec's population objective (expected or CVaR, costs included) over its design population.
+    pub design_objective: f64,
+    /// The same aggregate of the subjects' objectives (costs excluded) on the held-out population.
+    pub held_out_objective: f64,
+    /// Probability of benefit on the held-out population.
+    pub benefit: Probability,
+    /// Mean relative change there.
+    pub mean_change: f64,
+    /// Quantiles of the relative change there.
+    pub change: Vec<Quantile>,
+    /// The output or DOF most likely to rise by more than the flag threshold, with its probability.
+    pub likeliest_rise: (String, Probability),
+}
+
+/// A nominal and a robust design compared on the same held-out population.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignComparison {
+    /// The held-out population (the design population's sources, another seed, at least 1,000 subjects).
+    pub population: Population,
+    /// The held-out aggregate with no device.
+    pub held_out_without: f64,
+    /// The designs, nominal first.
+    pub designs: Vec<DesignOnPopulation>,
+}
+
+/// The held-out population a robust design is checked on: the same sources, the next seed, and at least
+/// 1,000 subjects (none of them the design's own).
+pub fn held_out(design: &Population) -> Population {
+    Population {
+        subjects: design.subjects.max(1000),
+        seed: design.seed.wrapping_add(1),
+        sources: design.sources.clone(),
+    }
+}
+
+/// A design to compare: label, impedance magnitudes, drive scale factors, devices in words.
+pub type LabelledDesign = (String, Vec<f64>, Vec50, String);
+
+/// Evaluates `designs` on `population` through the nominal view `nominal`, and on the design population
+/// through `robust` (the spec compiled over its `[population]`).
+pub fn compare_designs(
+    robust: &Problem,
+    nominal: &Problem,
+    designs: &[LabelledDesign],
+    population: &Population,
+) -> Result<DesignComparison> {
+    let aggregate_of = |values: Vec<f64>| match robust.aggregate() {
+        super::spec::Aggregate::Cvar { alpha } => super::objective::cvar(&mut values.clone(), alpha),
+        _ => values.iter().sum::<f64>() / values.len().max(1) as f64,
+    };
+    let mut out = Vec::new();
+    let mut held_out_without = f64::NAN;
+    for (label, x, scale, devices) in designs {
+        let on = PlanOnPopulation::new(nominal, x, scale)?;
+        let outcomes = on.evaluate(population, &crate::progress::Silent)?;
+        held_out_without = aggregate_of(outcomes.iter().map(|o| o.before).collect());
+        let s = summarize(nominal, population, &outcomes)?;
+        let before = nominal
+            .evaluate(&vec![0.0; x.len()], &Problem::no_reduction())?
+            .objective;
+        let after = nominal.evaluate(x, scale)?.objective;
+        let likeliest_rise = s.outputs.iter().chain(&s.dofs).map(|o| (o.label.clone(), o.rise)).fold(
+            (String::new(), Probability { p: -1.0, se: 0.0 }),
+            |a, b| if b.1.p > a.1.p { b } else { a },
+        );
+        out.push(DesignOnPopulation {
+            label: label.clone(),
+            devices: devices.clone(),
+            nominal_change: after / before - 1.0,
+            design_objective: robust.evaluate(x, scale)?.objective,
+            held_out_objective: aggregate_of(outcomes.iter().map(|o| o.after).collect()),
+            benefit: s.benefit,
+            mean_change: s.mean_change,
+            change: s.change,
+            likeliest_rise,
+        });
+    }
+    Ok(DesignComparison {
+        population: population.clone(),
+        held_out_without,
+        designs: out,
+    })
+}
+
+impl DesignComparison {
+    /// A markdown section for report.md.
+    pub fn markdown(&self, aggregate: &str, threshold: f64) -> String {
+        let p = &self.population;
+        let mut md = format!(
+            "\n## Nominal and robust design on a held-out population\n\n{} subjects (seed {}, sources {}), none of \
+             them among the design's. *Design objective*: the {aggregate}, over the design population (costs \
+             included); *held out*: the same aggregate of the held-out subjects' objectives ({:.4e} with no device). \
+             P(benefit), median and 95 %: the change of each held-out subject's objective.\n\n\
+             | design | devices | nominal model | design objective | held out | P(benefit) | median | 95 % | likeliest rise > {:.0} % |\n\
+             |---|---|---|---|---|---|---|---|---|\n",
+            p.subjects,
+            p.seed,
+            p.sources.iter().map(|s| s.name()).collect::<Vec<_>>().join(", "),
+            self.held_out_without,
+            100.0 * threshold
+        );
+        for d in &self.designs {
+            md.push_str(&format!(
+                "| {} | {} | {:+.1} % | {:.4e} | {:.4e} | {:.1} % ± {:.1} | {:+.1} % | {:+.1} % ± {:.1} | {} {:.1} % |\n",
+                d.label,
+                d.devices,
+                100.0 * d.nominal_change,
+                d.design_objective,
+                d.held_out_objective,
+                100.0 * d.benefit.p,
+                100.0 * d.benefit.se,
+                100.0 * d.change[1].value,
+                100.0 * d.change[2].value,
+                100.0 * d.change[2].se,
+                d.likeliest_rise.0,
+                100.0 * d.likeliest_rise.1.p
+            ));
+        }
+        md
     }
 }

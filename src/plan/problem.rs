@@ -13,9 +13,10 @@ use super::spec::{Aggregate, Output, PostureRef, Spec};
 use crate::dof::{CMat7, CMat7x50, Mat3x7, Mat7, Vec50};
 use crate::error::{Error, Location, Result};
 use crate::model::Model;
-use crate::propagation::{force_response, impedance, omega, posture_compliance};
+use crate::propagation::{impedance, omega, posture_compliance};
 
-/// One scenario case: a posture at a frequency, with its weight in the mean-square objective.
+/// One scenario case: a posture at a frequency, with its weight in the mean-square objective; in a robust
+/// design, one subject's posture at a frequency.
 #[derive(Debug, Clone, Copy)]
 pub struct Case {
     /// Index into `model.postures`.
@@ -24,8 +25,27 @@ pub struct Case {
     pub posture_id: usize,
     /// Frequency (Hz).
     pub frequency_hz: f64,
-    /// Normalized weight (Σ = 1).
+    /// Normalized weight (Σ = 1; per subject for CVaR, over all subjects for the expectation).
     pub weight: f64,
+    /// Index into the problem's limbs.
+    pub limb: usize,
+    /// The subject (0 on the nominal model).
+    pub subject: usize,
+}
+
+/// The limb a case is computed on: the nominal posture's matrices, or a population subject's.
+#[derive(Debug, Clone)]
+pub struct CaseLimb {
+    /// I (kg·m²).
+    pub inertia: Mat7,
+    /// D (N·m·s/rad).
+    pub damping: Mat7,
+    /// K (N·m/rad).
+    pub stiffness: Mat7,
+    /// M (m).
+    pub moment_arms: crate::dof::Mat7x50,
+    /// Linear hand Jacobian (m/rad), if the objective is the hand.
+    pub hand: Option<Mat3x7>,
 }
 
 /// A design variable of the problem: one variable of one device.
@@ -79,8 +99,12 @@ pub struct Problem<'a> {
     pub vars: Vec<ImpedanceVar>,
     /// The impedance devices, compiled, in spec order.
     pub devices: Vec<CompiledDevice>,
-    /// Output Jacobian per posture for the hand output (3×7), if used.
-    hand: Vec<Option<Mat3x7>>,
+    /// The limbs of the cases.
+    pub limbs: Vec<CaseLimb>,
+    /// Number of subjects (1 on the nominal model).
+    pub subjects: usize,
+    /// The aggregation (the spec's, or mean square for the nominal view of a robust spec).
+    aggregate: Aggregate,
     /// √(output weights).
     sqrt_w: Vec<f64>,
     /// Force response C h(ω) per case.
@@ -97,26 +121,27 @@ pub struct Evaluation {
 }
 
 impl<'a> Problem<'a> {
-    /// Compiles `spec` against `model`: posture numbers, segments and distances are checked here.
+    /// Compiles `spec` against `model`: posture numbers, segments and distances are checked here. A spec with
+    /// `aggregate = "expected"` or `"cvar"` compiles over its `[population]`: every subject's postures and
+    /// frequencies are cases.
     pub fn new(spec: &'a Spec, model: &'a Model) -> Result<Problem<'a>> {
+        Problem::build(spec, model, spec.objective.aggregate.over_population())
+    }
+
+    /// The spec on the nominal model only, aggregated as a mean square (the view a robust design's flags,
+    /// heatmaps and population evaluation use).
+    pub fn nominal(spec: &'a Spec, model: &'a Model) -> Result<Problem<'a>> {
+        Problem::build(spec, model, false)
+    }
+
+    /// Whether the cases are a population's.
+    pub fn is_population(&self) -> bool {
+        self.subjects > 1 || self.aggregate.over_population()
+    }
+
+    fn build(spec: &'a Spec, model: &'a Model, robust: bool) -> Result<Problem<'a>> {
         let sc = &spec.scenario;
-        let posture_idx: Vec<usize> = if sc.postures.is_empty() {
-            (0..model.postures.len()).collect()
-        } else {
-            sc.postures
-                .iter()
-                .map(|r| resolve_posture(model, r))
-                .collect::<Result<_>>()
-                .map_err(|e| match e {
-                    Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
-                        location: Some(spec.postures_location.clone()),
-                        kind,
-                        name,
-                        valid,
-                    },
-                    other => other,
-                })?
-        };
+        let posture_idx = scenario_postures(spec, model)?;
         let ids: Vec<usize> = posture_idx.iter().map(|&p| model.postures[p].id).collect();
         let pw: Vec<f64> = if sc.posture_weights.is_empty() {
             vec![1.0; ids.len()]
@@ -136,32 +161,12 @@ impl<'a> Problem<'a> {
                 estimate: None,
             });
         }
-        let total: f64 = pw.iter().sum::<f64>() * sc.frequencies_hz.len() as f64;
-        let mut cases = Vec::new();
-        for (k, &p) in posture_idx.iter().enumerate() {
-            for &f in &sc.frequencies_hz {
-                cases.push(Case {
-                    posture: p,
-                    posture_id: model.postures[p].id,
-                    frequency_hz: f,
-                    weight: pw[k] / total,
-                });
-            }
-        }
-        let (vars, devices) = compile_devices(spec, model, &posture_idx)?;
-        let hand = model
-            .postures
-            .iter()
-            .map(|p| {
-                if spec.objective.output == Output::Hand {
-                    p.hand_linear_jacobian()
-                } else {
-                    None
-                }
-            })
-            .collect::<Vec<_>>();
-        if spec.objective.output == Output::Hand {
-            if let Some(&p) = posture_idx.iter().find(|&&p| hand[p].is_none()) {
+        let hand_output = spec.objective.output == Output::Hand;
+        if hand_output {
+            if let Some(&p) = posture_idx
+                .iter()
+                .find(|&&p| model.postures[p].hand_linear_jacobian().is_none())
+            {
                 return Err(Error::Invalid {
                     location: Location::file(spec.path.display().to_string()),
                     message: format!(
@@ -172,17 +177,72 @@ impl<'a> Problem<'a> {
                 });
             }
         }
-        let force = cases
-            .iter()
-            .map(|c| force_response(&model.peak_forces(), &model.t1_s, &model.t2_s, omega(c.frequency_hz)))
-            .collect();
+        let population = match (robust, &spec.population) {
+            (true, Some(p)) => Some(p),
+            (true, None) => {
+                return Err(Error::Invalid {
+                    location: Location::file(spec.path.display().to_string()),
+                    message: "a population objective needs a [population] section".into(),
+                })
+            }
+            (false, _) => None,
+        };
+        let subjects = population.map_or(1, |p| p.subjects);
+        if let Some(p) = population {
+            check_design_size(spec, p, n_cases)?;
+        }
+        let total: f64 = pw.iter().sum::<f64>() * sc.frequencies_hz.len() as f64;
+        // The expectation is a mean square over every subject's cases; CVaR keeps each subject's weights Σ = 1.
+        let per_subject = if spec.objective.aggregate == Aggregate::Expected && robust {
+            subjects as f64
+        } else {
+            1.0
+        };
+        let (mut cases, mut limbs, mut force) = (Vec::new(), Vec::new(), Vec::new());
+        for s in 0..subjects {
+            let subject = match population {
+                Some(p) => p.subject(model, s)?,
+                None => crate::population::Subject::nominal(model, 0),
+            };
+            let chain = subject.chain(model)?;
+            for (k, &p) in posture_idx.iter().enumerate() {
+                let l = subject.limb(model, &model.postures[p], chain.as_ref());
+                limbs.push(CaseLimb {
+                    inertia: l.inertia,
+                    damping: l.damping,
+                    stiffness: l.stiffness,
+                    moment_arms: l.moment_arms,
+                    hand: if hand_output { l.hand } else { None },
+                });
+                for &f in &sc.frequencies_hz {
+                    cases.push(Case {
+                        posture: p,
+                        posture_id: model.postures[p].id,
+                        frequency_hz: f,
+                        weight: pw[k] / total / per_subject,
+                        limb: limbs.len() - 1,
+                        subject: s,
+                    });
+                    force.push(subject.force(model, omega(f)));
+                }
+            }
+        }
+        let (vars, devices) = compile_devices(spec, model, &posture_idx)?;
         let problem = Problem {
             model,
             spec,
             cases,
             vars,
             devices,
-            hand,
+            limbs,
+            subjects,
+            aggregate: if robust {
+                spec.objective.aggregate
+            } else if spec.objective.aggregate.over_population() {
+                Aggregate::MeanSquare
+            } else {
+                spec.objective.aggregate
+            },
             sqrt_w: spec.objective.weights.iter().map(|w| w.sqrt()).collect(),
             force,
         };
@@ -262,11 +322,13 @@ impl<'a> Problem<'a> {
         self.sqrt_w.len()
     }
 
-    /// The limb's I, D, K in a posture with the devices at `x`, and the devices' frequency-dependent complex
+    /// The limb's I, D, K in a case with the devices at `x`, and the devices' frequency-dependent complex
     /// part ΔZ at ω (rad/s), if any.
-    pub fn matrices(&self, posture: usize, omega: f64, x: &[f64]) -> (Mat7, Mat7, Mat7, Option<CMat7>) {
-        let p = &self.model.postures[posture];
-        let (mut i, mut d, mut k) = (p.inertia, p.damping, p.stiffness);
+    pub fn matrices(&self, case: usize, omega: f64, x: &[f64]) -> (Mat7, Mat7, Mat7, Option<CMat7>) {
+        let c = &self.cases[case];
+        let limb = &self.limbs[c.limb];
+        let posture = c.posture;
+        let (mut i, mut d, mut k) = (limb.inertia, limb.damping, limb.stiffness);
         let mut extra: Option<CMat7> = None;
         for dev in &self.devices {
             let a = dev.compiled.added(posture, omega, &x[dev.first..dev.first + dev.count]);
@@ -284,7 +346,7 @@ impl<'a> Problem<'a> {
     pub fn impedance_at(&self, case: usize, x: &[f64]) -> CMat7 {
         let c = &self.cases[case];
         let w = omega(c.frequency_hz);
-        let (i, d, k, extra) = self.matrices(c.posture, w, x);
+        let (i, d, k, extra) = self.matrices(case, w, x);
         let mut z = impedance(&i, &d, &k, w);
         if let Some(e) = extra {
             z += e;
@@ -300,7 +362,7 @@ impl<'a> Problem<'a> {
             &self.model.postures[c.posture],
             c.frequency_hz,
         )?;
-        let m = &self.model.postures[c.posture].moment_arms;
+        let m = &self.limbs[c.limb].moment_arms;
         let f = &self.force[case];
         let torque = CMat7x50::from_fn(|r, j| f[j] * m[(r, j)]);
         Ok((comp, comp * torque))
@@ -308,7 +370,7 @@ impl<'a> Problem<'a> {
 
     /// The output rows (7 DOF, or 3 hand axes) of a rotation transfer matrix.
     pub fn output_rows(&self, case: usize, g: &CMat7x50) -> Vec<Vec<Complex64>> {
-        match &self.hand[self.cases[case].posture] {
+        match &self.limbs[self.cases[case].limb].hand {
             None => (0..7).map(|i| g.row(i).iter().copied().collect()).collect(),
             Some(jv) => {
                 let h = jv.map(|v| Complex64::new(v, 0.0)) * g;
@@ -344,11 +406,12 @@ impl<'a> Problem<'a> {
         let mut items = Vec::new();
         for (c, r) in per_case.into_iter().enumerate() {
             let r = r?;
-            items.extend(r.iter().map(|(r2, _)| (self.cases[c].weight, *r2)));
+            let case = &self.cases[c];
+            items.extend(r.iter().map(|(r2, _)| (case.subject, case.weight, *r2)));
             amplitudes.push(r.iter().map(|(_, a)| *a).collect());
         }
         Ok(Evaluation {
-            objective: aggregate(items, self.spec.objective.aggregate) + self.cost(x),
+            objective: aggregate(items, self.aggregate, self.subjects) + self.cost(x),
             amplitudes,
         })
     }
@@ -383,6 +446,7 @@ impl<'a> Problem<'a> {
                         jac.push(residual_scale_derivative(drive, sw, y, j).iter().map(|v| -v).collect());
                     }
                     terms.push(Term {
+                        group: case.subject,
                         weight: case.weight,
                         rho,
                         jac,
@@ -441,13 +505,65 @@ impl<'a> Problem<'a> {
 
     /// The aggregation of the objective.
     pub fn aggregate(&self) -> Aggregate {
-        self.spec.objective.aggregate
+        self.aggregate
     }
 
     /// Scale factors with no drive reduction.
     pub fn no_reduction() -> Vec50 {
         Vec50::repeat(1.0)
     }
+}
+
+/// The scenario's postures as indices into `model.postures` (all when none are listed).
+fn scenario_postures(spec: &Spec, model: &Model) -> Result<Vec<usize>> {
+    if spec.scenario.postures.is_empty() {
+        return Ok((0..model.postures.len()).collect());
+    }
+    spec.scenario
+        .postures
+        .iter()
+        .map(|r| resolve_posture(model, r))
+        .collect::<Result<_>>()
+        .map_err(|e| match e {
+            Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
+                location: Some(spec.postures_location.clone()),
+                kind,
+                name,
+                valid,
+            },
+            other => other,
+        })
+}
+
+/// A robust design keeps every subject's residual terms in memory: refuse it, with the estimate, before
+/// anything is allocated when they would not fit.
+fn check_design_size(spec: &Spec, population: &crate::population::Population, n_cases: usize) -> Result<()> {
+    let drive_vars: usize = spec
+        .devices
+        .iter()
+        .filter_map(|d| d.drive())
+        .map(|d| d.muscles.len())
+        .sum();
+    let impedance_vars: usize = spec.devices.iter().map(|d| d.device().variables().len()).sum();
+    let outputs = spec.objective.weights.len() as u64;
+    let per_term = 8 * 2 * crate::dof::N_MUSCLES as u64 * (1 + (impedance_vars + drive_vars) as u64);
+    let bytes = (population.subjects as u64)
+        .saturating_mul(n_cases as u64)
+        .saturating_mul(outputs)
+        .saturating_mul(per_term);
+    if bytes > crate::population::MEMORY_LIMIT_BYTES {
+        return Err(Error::TooLarge {
+            what: format!("{}: robust design", spec.path.display()),
+            size: format!(
+                "{} subjects × {n_cases} cases × {outputs} outputs with {} variables",
+                population.subjects,
+                impedance_vars + drive_vars
+            ),
+            limit: format!("{} GiB of residual terms", crate::population::MEMORY_LIMIT_BYTES >> 30),
+            estimate: Some(format!("about {:.1} GiB", bytes as f64 / (1u64 << 30) as f64)),
+        });
+    }
+    Ok(())
 }
 
 /// Compiles the spec's impedance devices for the scenario's postures: their variables in device order, and

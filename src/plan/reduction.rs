@@ -147,7 +147,11 @@ impl<'a> DriveProblem<'a> {
                 }
             }
         }
-        let gram = (problem.aggregate() == super::spec::Aggregate::MeanSquare).then(|| {
+        let mean_square = matches!(
+            problem.aggregate(),
+            super::spec::Aggregate::MeanSquare | super::spec::Aggregate::Expected
+        );
+        let gram = mean_square.then(|| {
             let n = vars.len();
             let mut h = vec![vec![0.0; n]; n];
             let mut g = vec![0.0; n];
@@ -392,6 +396,7 @@ impl<'a> DriveProblem<'a> {
                     .terms
                     .iter()
                     .map(|t| Term {
+                        group: t.group,
                         weight: t.weight,
                         rho: t.rho.clone(),
                         jac: idx.iter().map(|&v| t.jac[v].clone()).collect(),

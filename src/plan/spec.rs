@@ -25,6 +25,15 @@ struct RawSpec {
     budget: Option<Spanned<RawBudget>>,
     flags: Option<Spanned<RawFlags>>,
     solver: Option<Spanned<RawSolver>>,
+    population: Option<Spanned<RawPopulation>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPopulation {
+    subjects: Option<Spanned<i64>>,
+    seed: Option<Spanned<i64>>,
+    sources: Option<Spanned<OneOrMany>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -67,6 +76,7 @@ struct RawObjective {
     output: Option<Spanned<String>>,
     weights: Option<Spanned<BTreeMap<String, f64>>>,
     aggregate: Option<Spanned<String>>,
+    alpha: Option<Spanned<f64>>,
 }
 
 /// One name or a list of names (DOF, muscles).
@@ -180,14 +190,54 @@ impl Output {
 }
 
 /// How scenario terms are aggregated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Aggregate {
     /// Weighted mean over scenarios of Σ_i w_i (tremor power of output i).
     MeanSquare,
     /// Largest √w_i × tremor amplitude over scenarios and outputs.
     WorstCase,
+    /// The mean over the `[population]`'s subjects of each subject's mean-square objective.
+    Expected,
+    /// The mean of the worst (1 − α) share of the subjects' mean-square objectives (conditional value at risk).
+    Cvar {
+        /// Level α in (0, 1).
+        alpha: f64,
+    },
 }
+
+impl Aggregate {
+    /// Whether the objective is over a population.
+    pub fn over_population(self) -> bool {
+        matches!(self, Aggregate::Expected | Aggregate::Cvar { .. })
+    }
+
+    /// Its name as in specs, with α for CVaR.
+    pub fn short(self) -> String {
+        match self {
+            Aggregate::MeanSquare => "mean-square".into(),
+            Aggregate::WorstCase => "worst-case".into(),
+            Aggregate::Expected => "expected".into(),
+            Aggregate::Cvar { alpha } => format!("cvar, α = {alpha}"),
+        }
+    }
+
+    /// In words.
+    pub fn describe(self) -> String {
+        match self {
+            Aggregate::MeanSquare => "weighted mean square".into(),
+            Aggregate::WorstCase => "worst case".into(),
+            Aggregate::Expected => "expected weighted mean square over the population".into(),
+            Aggregate::Cvar { alpha } => format!(
+                "CVaR at α = {alpha}: mean weighted mean square of the worst {:.0} % of the population",
+                100.0 * (1.0 - alpha)
+            ),
+        }
+    }
+}
+
+/// Most subjects of a `[population]` a design may use (every subject's cases enter each convex program).
+pub const MAX_DESIGN_SUBJECTS: usize = 2000;
 
 /// A posture of a scenario: its number, or its name in the model.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
@@ -391,6 +441,8 @@ pub struct Spec {
     pub solver: SolverOptions,
     /// Where the postures are given (for model-dependent checks).
     pub postures_location: Location,
+    /// The population of a robust design (`aggregate = "expected"` or `"cvar"`).
+    pub population: Option<crate::population::Population>,
 }
 
 /// A spec's text and file name, for locating errors.
@@ -553,6 +605,12 @@ impl Spec {
         };
         let scenario = parse_scenario(&ctx, sc.map(|s| s.get_ref()), &base_dir)?;
         let objective = parse_objective(&ctx, raw.objective.as_ref().map(|o| o.get_ref()))?;
+        let population = parse_population(
+            &ctx,
+            raw.population.as_ref(),
+            raw.objective.as_ref(),
+            objective.aggregate,
+        )?;
         let devices = parse_devices(&ctx, &raw.device)?;
         let budget = parse_budget(&ctx, raw.budget.as_ref().map(|b| b.get_ref()), &devices)?;
         let flags = parse_flags(&ctx, raw.flags.as_ref().map(|f| f.get_ref()))?;
@@ -567,6 +625,7 @@ impl Spec {
             flags,
             solver,
             postures_location,
+            population,
         })
     }
 }
@@ -777,23 +836,102 @@ fn parse_objective(ctx: &Ctx, o: Option<&RawObjective>) -> Result<Objective> {
         }
     };
     let agg_s = o.and_then(|o| o.aggregate.as_ref());
+    let alpha = o.and_then(|o| o.alpha.as_ref());
     let aggregate = match agg_s.map(|s| s.get_ref().as_str()).unwrap_or("mean-square") {
         "mean-square" => Aggregate::MeanSquare,
         "worst-case" => Aggregate::WorstCase,
+        "expected" => Aggregate::Expected,
+        "cvar" => {
+            let a = alpha.ok_or_else(|| {
+                ctx.invalid(
+                    agg_s.expect("named"),
+                    "aggregate = \"cvar\" needs alpha, the level in (0, 1) (e.g. alpha = 0.9: the worst 10 % of subjects)",
+                )
+            })?;
+            let v = *a.get_ref();
+            if !(v > 0.0 && v < 1.0) {
+                return Err(ctx.invalid(a, format!("alpha must lie strictly between 0 and 1, found {v}")));
+            }
+            Aggregate::Cvar { alpha: v }
+        }
         other => {
             return Err(Error::unknown(
                 "aggregate",
                 other,
-                ["mean-square", "worst-case"],
+                ["mean-square", "worst-case", "expected", "cvar"],
                 agg_s.map(|s| ctx.loc(s)),
             ))
         }
     };
+    if let (Some(a), false) = (alpha, matches!(aggregate, Aggregate::Cvar { .. })) {
+        return Err(ctx.invalid(a, "alpha is only used with aggregate = \"cvar\""));
+    }
     Ok(Objective {
         output,
         weights,
         aggregate,
     })
+}
+
+fn parse_population(
+    ctx: &Ctx,
+    raw: Option<&Spanned<RawPopulation>>,
+    objective: Option<&Spanned<RawObjective>>,
+    aggregate: Aggregate,
+) -> Result<Option<crate::population::Population>> {
+    use crate::population::{Population, Source};
+    let Some(raw) = raw else {
+        if aggregate.over_population() {
+            let at = objective.expect("an aggregate was given");
+            return Err(ctx.invalid(
+                at,
+                "aggregate = \"expected\" or \"cvar\" needs a [population] section (subjects, seed, sources)",
+            ));
+        }
+        return Ok(None);
+    };
+    if !aggregate.over_population() {
+        return Err(ctx.invalid(
+            raw,
+            "[population] is used by aggregate = \"expected\" or \"cvar\" in [objective]; to evaluate a plan on a population, run `tremorplan population`",
+        ));
+    }
+    let p = raw.get_ref();
+    let subjects = match &p.subjects {
+        None => 200,
+        Some(n) if *n.get_ref() >= 1 && *n.get_ref() as u64 <= MAX_DESIGN_SUBJECTS as u64 => *n.get_ref() as usize,
+        Some(n) => {
+            return Err(ctx.invalid(
+                n,
+                format!(
+                    "subjects must be 1–{MAX_DESIGN_SUBJECTS} for a design, found {}",
+                    n.get_ref()
+                ),
+            ))
+        }
+    };
+    let seed = match &p.seed {
+        None => 1,
+        Some(s) if *s.get_ref() >= 0 => *s.get_ref() as u64,
+        Some(s) => return Err(ctx.invalid(s, format!("seed must be a non-negative integer, found {}", s.get_ref()))),
+    };
+    let sources = match &p.sources {
+        None => Source::ALL.to_vec(),
+        Some(s) => Source::parse_list(&s.get_ref().items().join(",")).map_err(|e| match e {
+            Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
+                location: Some(ctx.loc(s)),
+                kind,
+                name,
+                valid,
+            },
+            other => ctx.invalid(s, other.to_string()),
+        })?,
+    };
+    Ok(Some(Population {
+        subjects,
+        seed,
+        sources,
+    }))
 }
 
 fn parse_device(ctx: &Ctx, d: &Spanned<RawTable>) -> Result<DeviceSpec> {

@@ -16,7 +16,7 @@ use crate::dof::{DOF_NAMES, MUSCLE_NAMES, N_MUSCLES};
 use crate::error::{count, Result};
 use crate::output::OutputDir;
 use crate::plan::flags::{relationships_by_pair, Flag, FlagReport};
-use crate::plan::spec::{Aggregate, Drive, Output};
+use crate::plan::spec::{Drive, Output};
 use crate::plan::{PlannedDevice, Problem};
 use crate::propagation::Stage;
 use crate::sensitivity::STRUCTURAL_ZERO;
@@ -48,6 +48,8 @@ pub struct PlanRecord<'a, S: Serialize> {
     pub comparison: &'a FlagReport,
     /// Solver record (starts, iterations, statuses, evaluations), if designed.
     pub solver: Option<S>,
+    /// A robust design: the nominal and robust designs on a held-out population.
+    pub robust: Option<&'a crate::plan::population::DesignComparison>,
 }
 
 /// What a plan's outputs are made of.
@@ -70,6 +72,8 @@ pub struct PlanOutputs<'a, S: Serialize> {
     pub solver_summary: Option<String>,
     /// Warnings to show first.
     pub warnings: &'a [String],
+    /// A robust design: the nominal and robust designs on a held-out population.
+    pub robust: Option<&'a crate::plan::population::DesignComparison>,
 }
 
 /// SHA-256 of bytes, hex.
@@ -163,6 +167,7 @@ pub fn write_plan<S: Serialize>(folder: &mut OutputDir, outputs: PlanOutputs<S>)
         warnings: outputs.warnings,
         comparison,
         solver: outputs.solver,
+        robust: outputs.robust,
     };
     folder.write("plan.json", &json_bytes(&record, "plan.json")?)?;
     write_heatmaps(folder, problem, outputs.x_after, outputs.scale_after, comparison)?;
@@ -289,10 +294,7 @@ fn report_markdown<S: Serialize>(o: &PlanOutputs<S>) -> String {
             Drive::Measured { file, .. } => format!("from {}", file.display()),
             d => format!("{} MVC per muscle", d.amplitude()[0]),
         },
-        match spec.objective.aggregate {
-            Aggregate::MeanSquare => "weighted mean square",
-            Aggregate::WorstCase => "worst case",
-        },
+        spec.objective.aggregate.describe(),
         match spec.objective.output {
             Output::Rotation => "joint rotation",
             Output::Hand => "hand displacement",
@@ -320,6 +322,9 @@ fn report_markdown<S: Serialize>(o: &PlanOutputs<S>) -> String {
         }
     )
     .unwrap();
+    if let Some(r) = o.robust {
+        md.push_str(&r.markdown(&spec.objective.aggregate.describe(), spec.flags.relative_threshold));
+    }
     md.push_str(LIMITATIONS);
     md
 }

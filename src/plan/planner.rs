@@ -113,6 +113,25 @@ pub fn plan(problem: &Problem) -> Result<Plan> {
     plan_with(problem, &crate::progress::Silent)
 }
 
+/// The before/after comparison and flags of a plan; those of a robust design are the nominal model's (a
+/// population's cases are not postures), and its population objective goes into the summary.
+fn comparison(problem: &Problem, x: &[f64], scale: &Vec50, summary: &mut String) -> Result<FlagReport> {
+    let none = vec![0.0; x.len()];
+    if !problem.is_population() {
+        return compare(problem, &none, &Problem::no_reduction(), x, scale);
+    }
+    let nominal = Problem::nominal(problem.spec, problem.model)?;
+    let before = problem.evaluate(&none, &Problem::no_reduction())?.objective;
+    let after = problem.evaluate(x, scale)?.objective;
+    summary.push_str(&format!(
+        " Designed on {} subjects for the {}: {before:.4e} -> {after:.4e} ({:+.1} %); flags and heatmaps are on the nominal model.",
+        problem.subjects,
+        problem.aggregate().describe(),
+        100.0 * (after / before - 1.0)
+    ));
+    compare(&nominal, &none, &Problem::no_reduction(), x, scale)
+}
+
 /// [`plan`], reporting progress (starts, enumeration) to `progress`.
 pub fn plan_with(problem: &Problem, progress: &dyn crate::progress::Progress) -> Result<Plan> {
     let has_drive = problem.spec.devices.iter().any(|d| d.drive().is_some());
@@ -191,25 +210,7 @@ pub fn plan_with(problem: &Problem, progress: &dyn crate::progress::Progress) ->
             }
         ));
     }
-    // Flags of a robust design are those of the nominal model (a population's cases are not postures).
-    let nominal_view;
-    let flags_problem = if problem.is_population() {
-        nominal_view = Problem::nominal(problem.spec, problem.model)?;
-        let before = problem
-            .evaluate(&vec![0.0; x.len()], &Problem::no_reduction())?
-            .objective;
-        let after = problem.evaluate(&x, &scale)?.objective;
-        summary.push_str(&format!(
-            " Designed on {} subjects for the {}: {before:.4e} -> {after:.4e} ({:+.1} %); flags and heatmaps are on the nominal model.",
-            problem.subjects,
-            problem.aggregate().describe(),
-            100.0 * (after / before - 1.0)
-        ));
-        &nominal_view
-    } else {
-        problem
-    };
-    let comparison = compare(flags_problem, &vec![0.0; x.len()], &Problem::no_reduction(), &x, &scale)?;
+    let comparison = comparison(problem, &x, &scale, &mut summary)?;
     let mut devices = impedance_devices(problem, &x);
     devices.extend(planned_drive_devices(problem, &scale));
     Ok(Plan {

@@ -191,42 +191,13 @@ impl<'a> Problem<'a> {
         if let Some(p) = population {
             check_design_size(spec, p, n_cases)?;
         }
-        let total: f64 = pw.iter().sum::<f64>() * sc.frequencies_hz.len() as f64;
         // The expectation is a mean square over every subject's cases; CVaR keeps each subject's weights Σ = 1.
         let per_subject = if spec.objective.aggregate == Aggregate::Expected && robust {
             subjects as f64
         } else {
             1.0
         };
-        let (mut cases, mut limbs, mut force) = (Vec::new(), Vec::new(), Vec::new());
-        for s in 0..subjects {
-            let subject = match population {
-                Some(p) => p.subject(model, s)?,
-                None => crate::population::Subject::nominal(model, 0),
-            };
-            let chain = subject.chain(model)?;
-            for (k, &p) in posture_idx.iter().enumerate() {
-                let l = subject.limb(model, &model.postures[p], chain.as_ref());
-                limbs.push(CaseLimb {
-                    inertia: l.inertia,
-                    damping: l.damping,
-                    stiffness: l.stiffness,
-                    moment_arms: l.moment_arms,
-                    hand: if hand_output { l.hand } else { None },
-                });
-                for &f in &sc.frequencies_hz {
-                    cases.push(Case {
-                        posture: p,
-                        posture_id: model.postures[p].id,
-                        frequency_hz: f,
-                        weight: pw[k] / total / per_subject,
-                        limb: limbs.len() - 1,
-                        subject: s,
-                    });
-                    force.push(subject.force(model, omega(f)));
-                }
-            }
-        }
+        let (cases, limbs, force) = subject_cases(spec, model, &posture_idx, &pw, population, per_subject)?;
         let (vars, devices) = compile_devices(spec, model, &posture_idx)?;
         let problem = Problem {
             model,
@@ -512,6 +483,53 @@ impl<'a> Problem<'a> {
     pub fn no_reduction() -> Vec50 {
         Vec50::repeat(1.0)
     }
+}
+
+type Cases = (Vec<Case>, Vec<CaseLimb>, Vec<crate::dof::CVec50>);
+
+/// Every subject's (or the nominal model's) cases, limbs and force responses; case weights are the
+/// normalized posture weights divided by `per_subject`.
+fn subject_cases(
+    spec: &Spec,
+    model: &Model,
+    posture_idx: &[usize],
+    posture_weights: &[f64],
+    population: Option<&crate::population::Population>,
+    per_subject: f64,
+) -> Result<Cases> {
+    let freqs = &spec.scenario.frequencies_hz;
+    let total: f64 = posture_weights.iter().sum::<f64>() * freqs.len() as f64;
+    let hand_output = spec.objective.output == Output::Hand;
+    let (mut cases, mut limbs, mut force) = (Vec::new(), Vec::new(), Vec::new());
+    for s in 0..population.map_or(1, |p| p.subjects) {
+        let subject = match population {
+            Some(p) => p.subject(model, s)?,
+            None => crate::population::Subject::nominal(model, 0),
+        };
+        let chain = subject.chain(model)?;
+        for (k, &p) in posture_idx.iter().enumerate() {
+            let l = subject.limb(model, &model.postures[p], chain.as_ref());
+            limbs.push(CaseLimb {
+                inertia: l.inertia,
+                damping: l.damping,
+                stiffness: l.stiffness,
+                moment_arms: l.moment_arms,
+                hand: if hand_output { l.hand } else { None },
+            });
+            for &f in freqs {
+                cases.push(Case {
+                    posture: p,
+                    posture_id: model.postures[p].id,
+                    frequency_hz: f,
+                    weight: posture_weights[k] / total / per_subject,
+                    limb: limbs.len() - 1,
+                    subject: s,
+                });
+                force.push(subject.force(model, omega(f)));
+            }
+        }
+    }
+    Ok((cases, limbs, force))
 }
 
 /// The scenario's postures as indices into `model.postures` (all when none are listed).

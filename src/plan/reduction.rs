@@ -69,6 +69,62 @@ pub struct DriveSolution {
     pub gap: f64,
 }
 
+/// Retained-strength rows per scenario posture, DOF and direction, for botulinum muscles: (row over the drive
+/// variables, limit, description).
+fn strength_rows(problem: &Problem, vars: &[DriveVar]) -> Vec<(Row, f64, String)> {
+    let peak = problem.model.peak_forces();
+    let mut strength = Vec::new();
+    let mut postures: Vec<usize> = problem.cases.iter().map(|c| c.posture).collect();
+    postures.sort_unstable();
+    postures.dedup();
+    for &p in &postures {
+        let m = &problem.model.postures[p].moment_arms;
+        for i in 0..N_DOF {
+            for sign in [1.0, -1.0] {
+                let total: f64 = (0..50)
+                    .filter(|&j| sign * m[(i, j)] > 0.0)
+                    .map(|j| m[(i, j)].abs() * peak[j])
+                    .sum();
+                if total <= 0.0 {
+                    continue;
+                }
+                let mut row: Row = Vec::new();
+                let mut min_fraction = 1.0f64;
+                for (v, var) in vars.iter().enumerate() {
+                    let dr = device_of(problem, var.device);
+                    let j = var.muscle;
+                    if dr.botulinum && sign * m[(i, j)] > 0.0 {
+                        row.push((v, m[(i, j)].abs() * peak[j]));
+                        min_fraction = min_fraction.min(if sign > 0.0 {
+                            dr.min_strength
+                        } else {
+                            dr.min_strength_extension
+                        });
+                    }
+                }
+                if !row.is_empty() {
+                    let direction = if sign > 0.0 {
+                        "flexion-type (+)"
+                    } else {
+                        "extension-type (−)"
+                    };
+                    strength.push((
+                        row,
+                        (1.0 - min_fraction) * total,
+                        format!(
+                            "posture {} {} {direction}: retain ≥ {:.0} %",
+                            problem.model.postures[p].id,
+                            DOF_NAMES[i],
+                            100.0 * min_fraction
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    strength
+}
+
 fn device_of<'a>(problem: &'a Problem, d: usize) -> &'a DriveReduction {
     problem.spec.devices[d]
         .drive()
@@ -96,57 +152,7 @@ impl<'a> DriveProblem<'a> {
             &vec![0.0; vars.len()],
             &vec![0.0; vars.len()],
         );
-        // Retained strength, per scenario posture, DOF and direction, for botulinum muscles.
-        let peak = problem.model.peak_forces();
-        let mut strength = Vec::new();
-        let mut postures: Vec<usize> = problem.cases.iter().map(|c| c.posture).collect();
-        postures.sort_unstable();
-        postures.dedup();
-        for &p in &postures {
-            let m = &problem.model.postures[p].moment_arms;
-            for i in 0..N_DOF {
-                for sign in [1.0, -1.0] {
-                    let total: f64 = (0..50)
-                        .filter(|&j| sign * m[(i, j)] > 0.0)
-                        .map(|j| m[(i, j)].abs() * peak[j])
-                        .sum();
-                    if total <= 0.0 {
-                        continue;
-                    }
-                    let mut row: Row = Vec::new();
-                    let mut min_fraction = 1.0f64;
-                    for (v, var) in vars.iter().enumerate() {
-                        let dr = device_of(problem, var.device);
-                        let j = var.muscle;
-                        if dr.botulinum && sign * m[(i, j)] > 0.0 {
-                            row.push((v, m[(i, j)].abs() * peak[j]));
-                            min_fraction = min_fraction.min(if sign > 0.0 {
-                                dr.min_strength
-                            } else {
-                                dr.min_strength_extension
-                            });
-                        }
-                    }
-                    if !row.is_empty() {
-                        let direction = if sign > 0.0 {
-                            "flexion-type (+)"
-                        } else {
-                            "extension-type (−)"
-                        };
-                        strength.push((
-                            row,
-                            (1.0 - min_fraction) * total,
-                            format!(
-                                "posture {} {} {direction}: retain ≥ {:.0} %",
-                                problem.model.postures[p].id,
-                                DOF_NAMES[i],
-                                100.0 * min_fraction
-                            ),
-                        ));
-                    }
-                }
-            }
-        }
+        let strength = strength_rows(problem, &vars);
         let mean_square = matches!(
             problem.aggregate(),
             super::spec::Aggregate::MeanSquare | super::spec::Aggregate::Expected

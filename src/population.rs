@@ -221,8 +221,28 @@ pub struct Deviation {
     pub source: Source,
     /// Largest |z| (standard-normal units; for co-contraction, the uniform draw mapped to z).
     pub z: f64,
+    /// The median of the largest |z| of as many independent draws as the source makes (0.67 for one, 2.46 for
+    /// 50): how large `z` usually is, so that sources with many draws are not always the most unusual.
+    pub typical_z: f64,
     /// In words, e.g. `FCU moment arms × 1.23`.
     pub detail: String,
+}
+
+impl Deviation {
+    /// `z − typical_z`: how much more unusual than usual (subjects' deviations are sorted by it).
+    pub fn excess(&self) -> f64 {
+        self.z - self.typical_z
+    }
+}
+
+/// The median of the largest |z| of `n` independent standard-normal draws: Φ⁻¹((1 + 0.5^{1/n}) / 2).
+///
+/// ```
+/// let one = tremorplan::population::typical_largest_z(1);
+/// assert!((one - 0.6745).abs() < 1e-4);
+/// ```
+pub fn typical_largest_z(n: usize) -> f64 {
+    crate::stats::normal_quantile((1.0 + 0.5f64.powf(1.0 / n.max(1) as f64)) / 2.0)
 }
 
 /// One sampled subject.
@@ -302,6 +322,7 @@ impl Subject {
         self.deviations.push(Deviation {
             source,
             z: zj.abs(),
+            typical_z: typical_largest_z(N_MUSCLES),
             detail: format!("{} {what} × {:.2}", crate::dof::MUSCLE_NAMES[j], factors[j]),
         });
         factors
@@ -324,6 +345,7 @@ impl Subject {
                 self.deviations.push(Deviation {
                     source,
                     z: worst.1.abs(),
+                    typical_z: typical_largest_z(2 * N_MUSCLES),
                     detail: format!(
                         "{} t1 {:.1} ms, t2 {:.1} ms",
                         crate::dof::MUSCLE_NAMES[worst.0],
@@ -340,6 +362,7 @@ impl Subject {
                 self.deviations.push(Deviation {
                     source,
                     z: crate::stats::normal_quantile(u.clamp(1e-12, 1.0 - 1e-12)).abs(),
+                    typical_z: typical_largest_z(1),
                     detail: format!(
                         "co-contraction: K × {:.2}, D × {:.2}",
                         self.co_contraction,
@@ -361,6 +384,7 @@ impl Subject {
                 self.deviations.push(Deviation {
                     source,
                     z: z1.abs().max(z2.abs()),
+                    typical_z: typical_largest_z(2),
                     detail: format!("D × {:.2}, K × {:.2}", self.damping_factor, self.stiffness_factor),
                 });
             }
@@ -396,6 +420,7 @@ impl Subject {
         self.deviations.push(Deviation {
             source: Source::BodySize,
             z: zs.abs().max(zb.abs()),
+            typical_z: typical_largest_z(2),
             detail: format!("{} {:.2} m, {:.0} kg", sex.name(), stature, mass),
         });
         Ok(())

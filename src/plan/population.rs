@@ -388,7 +388,7 @@ pub fn summarize(problem: &Problem, population: &Population, outcomes: &[Subject
     for &k in order.iter().take(5).filter(|&&k| outcomes[k].change() > 0.0) {
         let s = &outcomes[k];
         let mut deviations = population.subject(problem.model, s.index)?.deviations;
-        deviations.sort_by(|a, b| b.z.total_cmp(&a.z));
+        deviations.sort_by(|a, b| b.excess().total_cmp(&a.excess()));
         let worst_output = s
             .outputs
             .iter()

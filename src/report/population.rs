@@ -108,10 +108,10 @@ pub fn markdown(o: &PopulationOutputs) -> String {
             .deviations
             .iter()
             .take(3)
-            .map(|d| format!("{} (|z| = {:.1})", d.detail, d.z))
+            .map(|d| format!("{} (|z| {:.1}, typically {:.1})", d.detail, d.z, d.typical_z))
             .collect();
         md.push_str(&format!(
-            "- subject {}: objective {}, {} {}; most unusual: {}\n",
+            "- subject {}: objective {}, {} {}; most unusual draws (by |z| beyond its source's typical largest): {}\n",
             h.index,
             pct(h.change),
             h.worst_output.0,

@@ -22,8 +22,9 @@ const LAYERS: &[&[&str]] = &[
     &["transfer"],
     &["propagation"],
     &["sensitivity"],
-    // From recorded tremor to the muscle drive (below planning, which reads inferred drive files).
-    &["inference"],
+    // From recorded tremor to the muscle drive, and populations of plausible patients around a model:
+    // siblings below planning (which reads inferred drive files and samples populations).
+    &["inference", "population"],
     // The paper's analyses and planning: siblings, neither imports the other.
     &["analysis", "plan"],
     // Files and figures.

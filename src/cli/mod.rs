@@ -7,6 +7,7 @@ mod design;
 mod gains;
 mod infer;
 mod model;
+mod population;
 mod rank;
 mod reproduce;
 mod robustness;
@@ -61,6 +62,8 @@ enum Command {
     Screen(design::ScreenArgs),
     /// Rank muscles for botulinum toxin or stimulation.
     Rank(rank::RankArgs),
+    /// A plan on a sampled population: probability of benefit, quantiles of every output's change, harm.
+    Population(population::PopulationArgs),
     /// Gains along a path through posture space: one DH angle of a posture varied.
     Sweep(sweep::SweepArgs),
     /// Infer the muscle drive (with intervals) from recorded tremor: drive.csv for `rank --drive` and specs.
@@ -84,6 +87,7 @@ pub fn run(cli: Cli, console: &mut Console) -> Result<Outcome> {
         Command::Sweep(a) => sweep::run(a, console),
         Command::Infer(a) => infer::run(a, console),
         Command::Simulate(a) => simulate::run(a, console),
+        Command::Population(a) => population::run(a, console),
     }
 }
 

@@ -2,6 +2,7 @@
 
 pub mod inference;
 pub mod plan;
+pub mod population;
 mod reproduce;
 mod svg;
 mod table;

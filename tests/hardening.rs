@@ -56,6 +56,14 @@ fn zero_drive(dir: &Path) -> PathBuf {
     path
 }
 
+/// True if `out` prints a non-finite number: a word `NaN`, `inf` or `infinity` (as a whole word, so that a path
+/// such as `/work/wt-infer/...` or a name like `INFSP` is not one).
+fn non_finite_word(out: &str) -> bool {
+    out.split(|c: char| !(c.is_ascii_alphanumeric() || c == '.'))
+        .map(|w| w.trim_matches('.').to_ascii_lowercase())
+        .any(|w| w == "nan" || w == "inf" || w == "infinity")
+}
+
 #[test]
 fn an_all_zero_drive_is_nothing_to_plan() {
     let dir = common::scratch_dir("hard_zero_drive");
@@ -133,7 +141,7 @@ fn robustness_samples_are_bounded_both_ways() {
     let o = run(&["robustness", "--analysis", "random-time-constants", "--samples", "3"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let out = text(&o.stdout);
-    assert!(!out.contains("NaN") && !out.contains("inf"), "{out}");
+    assert!(!non_finite_word(&out), "{out}");
 }
 
 #[test]
@@ -256,7 +264,7 @@ fn a_limb_without_damping_or_stiffness_prints_undefined_never_nan() {
     let out = text(&o.stdout);
     println!("{out}");
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
-    assert!(!out.contains("NaN") && !out.contains("inf"), "{out}");
+    assert!(!non_finite_word(&out), "{out}");
     assert!(out.contains("cond(D) = undefined (D is singular)"), "{out}");
     assert!(
         out.contains("7 rigid-body DOF (zero eigenvalues: no stiffness"),
@@ -272,7 +280,7 @@ fn a_limb_without_damping_or_stiffness_prints_undefined_never_nan() {
         let o = run(&a);
         assert_eq!(o.status.code(), Some(0), "{args:?}: {}", text(&o.stderr));
         let out = text(&o.stdout);
-        assert!(!out.contains("NaN") && !out.contains("inf"), "{args:?}");
+        assert!(!non_finite_word(&out), "{args:?}");
     }
     let o = run(&[
         "sensitivity",

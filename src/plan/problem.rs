@@ -13,7 +13,7 @@ use super::spec::{Aggregate, Output, PostureRef, Spec};
 use crate::dof::{CMat7, CMat7x50, Mat3x7, Mat7, Vec50};
 use crate::error::{Error, Location, Result};
 use crate::model::Model;
-use crate::propagation::{impedance, omega, posture_compliance};
+use crate::propagation::{impedance, omega};
 
 /// One scenario case: a posture at a frequency, with its weight in the mean-square objective; in a robust
 /// design, one subject's posture at a frequency.
@@ -326,17 +326,18 @@ impl<'a> Problem<'a> {
     }
 
     /// Z⁻¹ and the rotation transfer matrix of a case at design `x`.
+    ///
+    /// Through the transfer kernel (tested against the exact LU solve to 1e-15 relative in `tests/transfer.rs`).
     pub fn response(&self, case: usize, x: &[f64]) -> Result<(CMat7, CMat7x50)> {
         let c = &self.cases[case];
-        let comp = posture_compliance(
-            &self.impedance_at(case, x),
-            &self.model.postures[c.posture],
-            c.frequency_hz,
-        )?;
-        let m = &self.limbs[c.limb].moment_arms;
-        let f = &self.force[case];
-        let torque = CMat7x50::from_fn(|r, j| f[j] * m[(r, j)]);
-        Ok((comp, comp * torque))
+        let w = omega(c.frequency_hz);
+        let (i, d, k, extra) = self.matrices(case, w, x);
+        let label = match self.subjects {
+            1 => self.model.postures[c.posture].label(),
+            _ => format!("{} (subject {})", self.model.postures[c.posture].label(), c.subject),
+        };
+        let kernel = crate::transfer::TransferKernel::from_parts(label, &i, &d, &k, &self.limbs[c.limb].moment_arms);
+        kernel.compliance_and_rotation(w, &self.force[case], extra.as_ref())
     }
 
     /// The output rows (7 DOF, or 3 hand axes) of a rotation transfer matrix.

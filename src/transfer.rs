@@ -293,17 +293,20 @@ impl TransferKernel {
             out.len()
         );
         let inv = self.invert(&self.impedance(omega, extra), omega)?;
-        // W = P Z⁻¹ column by column: w[k][o] for column k of Z⁻¹.
+        // W = P Z⁻¹, stored w[k][o] for column k of Z⁻¹ and row o of P, accumulated over r with the rows as
+        // 16 lanes (vectorizes; unused lanes stay 0).
         let (mut wr, mut wi) = ([[0.0; MAX_PROJECTED]; N_DOF], [[0.0; MAX_PROJECTED]; N_DOF]);
-        for k in 0..N_DOF {
+        for r in 0..N_DOF {
+            let mut pr = [0.0; MAX_PROJECTED];
             for (o, p) in projection.iter().enumerate() {
-                let (mut sr, mut si) = (0.0, 0.0);
-                for r in 0..N_DOF {
-                    sr += p[r] * inv.re[k][r];
-                    si += p[r] * inv.im[k][r];
+                pr[o] = p[r];
+            }
+            for k in 0..N_DOF {
+                let (a, b) = (inv.re[k][r], inv.im[k][r]);
+                for o in 0..MAX_PROJECTED {
+                    wr[k][o] += pr[o] * a;
+                    wi[k][o] += pr[o] * b;
                 }
-                wr[k][o] = sr;
-                wi[k][o] = si;
             }
         }
         for j in 0..N_MUSCLES {
@@ -317,8 +320,8 @@ impl TransferKernel {
                 }
             }
             let f = force[j];
-            for o in 0..n {
-                out[j * n + o] = Complex64::new(yr[o] * f.re - yi[o] * f.im, yr[o] * f.im + yi[o] * f.re);
+            for (o, y) in out[j * n..(j + 1) * n].iter_mut().enumerate() {
+                *y = Complex64::new(yr[o] * f.re - yi[o] * f.im, yr[o] * f.im + yi[o] * f.re);
             }
         }
         Ok(())

@@ -22,7 +22,7 @@ use crate::dof::{Vec50, DOF_NAMES, N_DOF, N_MUSCLES};
 use crate::error::{Error, Result};
 use crate::population::{Deviation, Population, Source};
 use crate::propagation::omega;
-use crate::transfer::TransferKernel;
+use crate::transfer::{TransferKernel, MAX_PROJECTED};
 
 /// One subject's tremor before and after the plan.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -46,28 +46,73 @@ impl SubjectOutcome {
     }
 }
 
-/// Tremor power `|y|²` of one output row (`row[j]` for muscle j) under a drive with scale factors `scale`.
-pub fn row_power(drive: &Drive, row: impl Fn(usize) -> Complex64, scale: &Vec50) -> f64 {
-    let a = drive.amplitude();
-    match drive {
-        Drive::Uniform { .. } => (0..N_MUSCLES)
-            .map(|j| row(j).norm_sqr() * (a[j] * scale[j]).powi(2))
-            .sum(),
-        Drive::Measured { phase_rad, .. } => (0..N_MUSCLES)
-            .map(|j| row(j) * Complex64::from_polar(a[j] * scale[j], phase_rad[j]))
-            .sum::<Complex64>()
-            .norm_sqr(),
-        Drive::WorstCase { .. } => (0..N_MUSCLES)
-            .map(|j| row(j).norm() * a[j] * scale[j])
-            .sum::<f64>()
-            .powi(2),
+/// Per-muscle coefficients of a drive model with scale factors, precomputed so that the power of every
+/// projected row is one pass over the muscles.
+#[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // two per plan, built once: boxing would only add an indirection
+enum RowWeights {
+    /// Uniform (random phases): (a_j s_j)²; power Σ_j (a_j s_j)² |y_j|².
+    Power([f64; N_MUSCLES]),
+    /// Measured: a_j s_j e^{iφ_j}; power |Σ_j y_j a_j s_j e^{iφ_j}|².
+    Phasor([Complex64; N_MUSCLES]),
+    /// Worst case (aligned phases): a_j s_j; power (Σ_j |y_j| a_j s_j)².
+    Magnitude([f64; N_MUSCLES]),
+}
+
+impl RowWeights {
+    fn new(drive: &Drive, scale: &Vec50) -> RowWeights {
+        let a = drive.amplitude();
+        match drive {
+            Drive::Uniform { .. } => RowWeights::Power(std::array::from_fn(|j| (a[j] * scale[j]).powi(2))),
+            Drive::Measured { phase_rad, .. } => RowWeights::Phasor(std::array::from_fn(|j| {
+                Complex64::from_polar(a[j] * scale[j], phase_rad[j])
+            })),
+            Drive::WorstCase { .. } => RowWeights::Magnitude(std::array::from_fn(|j| a[j] * scale[j])),
+        }
+    }
+
+    /// Tremor power of each of the `n` rows of `y` (muscle-major, `y[j * n + o]`).
+    fn powers(&self, y: &[Complex64], n: usize) -> [f64; MAX_PROJECTED] {
+        let mut out = [0.0; MAX_PROJECTED];
+        match self {
+            RowWeights::Power(w) => {
+                for (j, row) in y.chunks_exact(n).enumerate() {
+                    for (o, v) in row.iter().enumerate() {
+                        out[o] += w[j] * v.norm_sqr();
+                    }
+                }
+            }
+            RowWeights::Phasor(c) => {
+                let mut acc = [Complex64::new(0.0, 0.0); MAX_PROJECTED];
+                for (j, row) in y.chunks_exact(n).enumerate() {
+                    for (o, v) in row.iter().enumerate() {
+                        acc[o] += v * c[j];
+                    }
+                }
+                for o in 0..n {
+                    out[o] = acc[o].norm_sqr();
+                }
+            }
+            RowWeights::Magnitude(m) => {
+                for (j, row) in y.chunks_exact(n).enumerate() {
+                    for (o, v) in row.iter().enumerate() {
+                        out[o] += m[j] * v.norm();
+                    }
+                }
+                for v in out.iter_mut() {
+                    *v *= *v;
+                }
+            }
+        }
+        out
     }
 }
 
 /// A plan ready for evaluation on subjects: the problem, the design, and each case's device ΔZ.
 pub struct PlanOnPopulation<'a> {
     problem: &'a Problem<'a>,
-    scale: Vec50,
+    /// The drive's row weights with no reduction and with the plan's.
+    weights: [RowWeights; 2],
     /// ΔZ(ω, x) of the devices per case (None without impedance devices).
     added: Vec<Option<crate::dof::CMat7>>,
     /// Distinct postures of the scenario, with their cases.
@@ -113,9 +158,13 @@ impl<'a> PlanOnPopulation<'a> {
                 None => postures.push((c.posture, vec![k])),
             }
         }
+        let drive = &problem.spec.scenario.drive;
         Ok(PlanOnPopulation {
             problem,
-            scale: *scale,
+            weights: [
+                RowWeights::new(drive, &Vec50::repeat(1.0)),
+                RowWeights::new(drive, scale),
+            ],
             added,
             postures,
         })
@@ -136,10 +185,8 @@ impl<'a> PlanOnPopulation<'a> {
             outputs: vec![(0.0, 0.0); n_out],
             dofs: [(0.0, 0.0); N_DOF],
         };
-        let ones = Vec50::repeat(1.0);
-        let drive = &spec.scenario.drive;
         let mut worst = (0.0f64, 0.0f64);
-        let mut buf = [Complex64::new(0.0, 0.0); 10 * N_MUSCLES];
+        let mut buf = [Complex64::new(0.0, 0.0); MAX_PROJECTED * N_MUSCLES];
         for (p, cases) in &self.postures {
             let posture = &model.postures[*p];
             let limb = subject.limb(model, posture, chain.as_ref());
@@ -168,8 +215,8 @@ impl<'a> PlanOnPopulation<'a> {
                 for after in [false, true] {
                     let extra = if after { self.added[c].as_ref() } else { None };
                     kernel.projected_into(w, &force, extra, &projection, &mut buf[..n * N_MUSCLES])?;
-                    let scale = if after { &self.scale } else { &ones };
-                    let power = |o: usize| row_power(drive, |j| buf[j * n + o], scale);
+                    let powers = self.weights[usize::from(after)].powers(&buf[..n * N_MUSCLES], n);
+                    let power = |o: usize| powers[o];
                     let pick = |pair: &mut (f64, f64), v: f64| {
                         if after {
                             pair.1 += v

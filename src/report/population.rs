@@ -95,9 +95,13 @@ pub fn markdown(o: &PopulationOutputs) -> String {
         pct(s.mean_change),
         quantile_cells(&s.change)
     ));
-    md.push_str("### Objective outputs (scenario-mean tremor power)\n\n");
-    md.push_str(&table(&s.outputs, s.threshold));
-    md.push_str("\n### Joint rotation per DOF (scenario-mean tremor power)\n\n");
+    // A rotation objective's outputs are the DOF themselves: one table.
+    if s.outputs.len() != s.dofs.len() {
+        md.push_str("### Objective outputs (scenario-mean tremor power)\n\n");
+        md.push_str(&table(&s.outputs, s.threshold));
+        md.push('\n');
+    }
+    md.push_str("### Joint rotation per DOF (scenario-mean tremor power)\n\n");
     md.push_str(&table(&s.dofs, s.threshold));
     md.push_str("\n## Where the plan does most harm\n\n");
     if s.harmed.is_empty() {

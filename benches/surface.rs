@@ -2,6 +2,7 @@
 //! surface, transform to the DH axes), against two baselines in the same process: a naive term-by-term
 //! evaluation of the same polynomials (`powi` per factor, no shared bases), and one 7×50 rotation transfer
 //! matrix (`PostureResponse::compute`, the unit of work of every gain table). Prints the ratios at the end.
+//! Also the parse of the embedded surface file (`surface/parse_embedded_surface`).
 
 use std::time::Instant;
 
@@ -156,5 +157,15 @@ fn bench(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, bench);
+/// The parse of the embedded surface (4.3 MB, 81 764 terms): what loading a model with it costs.
+fn parse(c: &mut Criterion) {
+    let mut g = c.benchmark_group("surface");
+    g.sample_size(30);
+    g.bench_function("parse_embedded_surface", |b| {
+        b.iter(|| black_box(MomentArmSurface::parse(black_box(SURFACE), "moment_arm_surface.csv").unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, parse, bench);
 criterion_main!(benches);

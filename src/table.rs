@@ -125,35 +125,12 @@ impl Table {
 
     /// Checks that a data row has exactly `n` cells.
     pub fn expect_len(&self, row: &[Cell], n: usize) -> Result<()> {
-        if row.len() == n {
-            return Ok(());
-        }
-        let (location, found) = if row.len() > n {
-            (
-                self.loc(&row[n]),
-                format!("{} cells (extra `{}`)", row.len(), row[n].text),
-            )
-        } else {
-            let last = row.last().expect("rows are never empty");
-            (
-                Location::at(&self.file, last.line, last.column + last.text.chars().count()),
-                format!("{} cells", row.len()),
-            )
-        };
-        Err(Error::Parse {
-            location,
-            expected: format!("{n} comma-separated cells"),
-            found,
-        })
+        expect_len(&self.file, row, n)
     }
 
     /// Parses a cell as a finite number.
     pub fn number(&self, cell: &Cell) -> Result<f64> {
-        parse_finite(&cell.text).ok_or_else(|| Error::Parse {
-            location: self.loc(cell),
-            expected: "a finite number".into(),
-            found: format!("`{}`", cell.text),
-        })
+        number(&self.file, cell)
     }
 
     /// Parses a cell as an angle: a finite number, or a rational multiple of pi such as `-5pi/18`.
@@ -212,6 +189,205 @@ impl Table {
             });
         }
         Ok(m)
+    }
+}
+
+/// A cell's text and position, owned ([`Cell`]) or borrowed ([`CellRef`]): what the checks shared by
+/// [`Table`] and [`Records`] read.
+trait CellText {
+    fn text(&self) -> &str;
+    fn line(&self) -> usize;
+    fn column(&self) -> usize;
+}
+
+impl CellText for Cell {
+    fn text(&self) -> &str {
+        &self.text
+    }
+    fn line(&self) -> usize {
+        self.line
+    }
+    fn column(&self) -> usize {
+        self.column
+    }
+}
+
+impl CellText for CellRef<'_> {
+    fn text(&self) -> &str {
+        self.text
+    }
+    fn line(&self) -> usize {
+        self.line
+    }
+    fn column(&self) -> usize {
+        self.column
+    }
+}
+
+fn cell_location(file: &str, cell: &impl CellText) -> Location {
+    Location::at(file, cell.line(), cell.column())
+}
+
+/// [`Table::expect_len`] and [`Records::expect_len`].
+fn expect_len<C: CellText>(file: &str, row: &[C], n: usize) -> Result<()> {
+    if row.len() == n {
+        return Ok(());
+    }
+    let (location, found) = if row.len() > n {
+        (
+            cell_location(file, &row[n]),
+            format!("{} cells (extra `{}`)", row.len(), row[n].text()),
+        )
+    } else {
+        let last = row.last().expect("rows are never empty");
+        (
+            Location::at(file, last.line(), last.column() + last.text().chars().count()),
+            format!("{} cells", row.len()),
+        )
+    };
+    Err(Error::Parse {
+        location,
+        expected: format!("{n} comma-separated cells"),
+        found,
+    })
+}
+
+/// [`Table::number`] and [`Records::number`].
+fn number(file: &str, cell: &impl CellText) -> Result<f64> {
+    parse_finite(cell.text()).ok_or_else(|| Error::Parse {
+        location: cell_location(file, cell),
+        expected: "a finite number".into(),
+        found: format!("`{}`", cell.text()),
+    })
+}
+
+/// One cell borrowed from the text: a [`Cell`] without the copy of its text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CellRef<'a> {
+    /// The trimmed text.
+    pub text: &'a str,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based character column of the cell's first character.
+    pub column: usize,
+}
+
+/// The rows of a table read one at a time into a buffer the caller reuses, with cells borrowed from the text:
+/// the rows and cells of [`Table::parse`] (same comments, blank lines, byte-order mark, lines and columns)
+/// without allocating per cell or per row, for large files.
+///
+/// ```
+/// use tremorplan::table::Records;
+/// let mut records = Records::new("# c\nposture,a\n 1 , 2\n", "f.csv");
+/// let mut row = Vec::new();
+/// assert!(records.next_row(&mut row));
+/// assert!(records.next_row(&mut row));
+/// assert_eq!((row[1].text, row[1].line, row[1].column), ("2", 3, 6));
+/// assert_eq!(records.number(&row[1])?, 2.0);
+/// assert!(!records.next_row(&mut row));
+/// assert_eq!(records.end().line, Some(4));
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Records<'a> {
+    file: &'a str,
+    lines: std::str::Lines<'a>,
+    /// Lines read so far.
+    n_lines: usize,
+}
+
+impl<'a> Records<'a> {
+    /// A reader of `text`; `file` names it in messages.
+    pub fn new(text: &'a str, file: &'a str) -> Records<'a> {
+        // Spreadsheet exports often start with a UTF-8 byte-order mark.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        Records {
+            file,
+            lines: text.lines(),
+            n_lines: 0,
+        }
+    }
+
+    /// Replaces `row` by the cells of the next data row; `false` (and `row` empty) at the end of the file.
+    pub fn next_row(&mut self, row: &mut Vec<CellRef<'a>>) -> bool {
+        row.clear();
+        for raw in self.lines.by_ref() {
+            self.n_lines += 1;
+            let line = raw.strip_suffix('\r').unwrap_or(raw);
+            let trimmed = line.trim_start();
+            if trimmed.is_empty() || trimmed.starts_with('#') {
+                continue;
+            }
+            split_cells(line, self.n_lines, row);
+            return true;
+        }
+        false
+    }
+
+    /// The file as shown in messages.
+    pub fn file(&self) -> &'a str {
+        self.file
+    }
+
+    /// The location of a cell.
+    pub fn loc(&self, cell: &CellRef) -> Location {
+        cell_location(self.file, cell)
+    }
+
+    /// The location just past the last line read: past the end of the file (for missing rows) once
+    /// [`next_row`](Self::next_row) has returned `false`.
+    pub fn end(&self) -> Location {
+        Location::at(self.file, self.n_lines + 1, 1)
+    }
+
+    /// Checks that a data row has exactly `n` cells (the message of [`Table::expect_len`]).
+    pub fn expect_len(&self, row: &[CellRef], n: usize) -> Result<()> {
+        expect_len(self.file, row, n)
+    }
+
+    /// Parses a cell as a finite number (the message of [`Table::number`]).
+    pub fn number(&self, cell: &CellRef) -> Result<f64> {
+        number(self.file, cell)
+    }
+}
+
+/// Appends the cells of a data line to `cells`, with the columns [`Table::parse`] gives them.
+fn split_cells<'a>(line: &'a str, line_number: usize, cells: &mut Vec<CellRef<'a>>) {
+    if !line.is_ascii() {
+        let mut column = 1;
+        for piece in line.split(',') {
+            let lead = piece.len() - piece.trim_start().len();
+            cells.push(CellRef {
+                text: piece.trim(),
+                line: line_number,
+                column: column + piece[..lead].chars().count(),
+            });
+            column += piece.chars().count() + 1;
+        }
+        return;
+    }
+    // ASCII: columns are bytes, and the whitespace `str::trim` removes is ASCII (including vertical tab, which
+    // `u8::is_ascii_whitespace` leaves).
+    let is_space = |b: &u8| matches!(b, b' ' | b'\t' | b'\n' | b'\x0b' | b'\x0c' | b'\r');
+    let bytes = line.as_bytes();
+    let mut start = 0;
+    loop {
+        let end = bytes[start..]
+            .iter()
+            .position(|&b| b == b',')
+            .map_or(bytes.len(), |i| start + i);
+        let piece = &bytes[start..end];
+        let lead = piece.iter().take_while(|b| is_space(b)).count();
+        let trail = piece[lead..].iter().rev().take_while(|b| is_space(b)).count();
+        cells.push(CellRef {
+            text: &line[start + lead..end - trail],
+            line: line_number,
+            column: start + lead + 1,
+        });
+        if end == bytes.len() {
+            return;
+        }
+        start = end + 1;
     }
 }
 

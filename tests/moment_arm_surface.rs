@@ -513,3 +513,78 @@ fn out_of_range_angles_name_the_coordinate_and_range() {
     assert_eq!((out.coordinate, out.name()), (2, "shoulder_rot"));
     assert!(s.check_range(&[0.0, 0.5, 0.0, 1.0, 0.0, 0.0, 0.0]).is_ok());
 }
+
+#[test]
+fn records_split_rows_like_table() {
+    use tremorplan::table::Records;
+    let text = "\u{feff}# c\r\nformat , a,\t b \r\n\n   \n x,\u{b}y\u{c},é, z\u{a0},,\r\r\n  # d\n\u{3000}é ,1\n p ,\u{b}q\u{c} ,\t,r\u{b}\r\nlast";
+    let table = Table::parse(text, "t.csv");
+    let mut records = Records::new(text, "t.csv");
+    let mut row = Vec::new();
+    for expected in &table.rows {
+        assert!(records.next_row(&mut row));
+        let got: Vec<(&str, usize, usize)> = row.iter().map(|c| (c.text, c.line, c.column)).collect();
+        let want: Vec<(&str, usize, usize)> = expected.iter().map(|c| (c.text.as_str(), c.line, c.column)).collect();
+        assert_eq!(got, want);
+        for n in [0, 1, expected.len(), expected.len() + 2] {
+            assert_eq!(
+                format!("{:?}", records.expect_len(&row, n)),
+                format!("{:?}", table.expect_len(expected, n))
+            );
+        }
+        for (c, e) in row.iter().zip(expected) {
+            assert_eq!(format!("{:?}", records.number(c)), format!("{:?}", table.number(e)));
+        }
+    }
+    assert!(!records.next_row(&mut row) && row.is_empty());
+    assert_eq!(records.end(), table.end());
+}
+
+#[test]
+fn line_endings_and_blanks_around_cells_parse_the_same_surface() {
+    let text = surface_text();
+    let file = "data/models/baker2025/moment_arm_surface.csv";
+    let plain = MomentArmSurface::parse(&text, file).unwrap();
+    for variant in [
+        text.replace('\n', "\r\n"),
+        text.lines()
+            .map(|l| {
+                if l.starts_with('#') {
+                    format!("{l}\n")
+                } else {
+                    format!("{}\n", l.replace(',', " ,\t"))
+                }
+            })
+            .collect(),
+        format!("\n  \n{text}\n# end\n"),
+    ] {
+        let mut other = MomentArmSurface::parse(&variant, file).unwrap();
+        assert_eq!(
+            other.coordinate_moment_arms(&[0.0, 0.5, 0.0, 1.2, 0.0, 0.0, 0.0]),
+            plain.coordinate_moment_arms(&[0.0, 0.5, 0.0, 1.2, 0.0, 0.0, 0.0])
+        );
+        if variant.ends_with("# end\n") {
+            assert_eq!(other.provenance().last().map(String::as_str), Some("end"));
+            other = MomentArmSurface::parse(&variant.replace("# end\n", ""), file).unwrap();
+        }
+        assert!(other == plain, "a variant of the file parses to another surface");
+    }
+}
+
+#[test]
+fn parse_time_of_the_embedded_surface() {
+    // Printed, not asserted (shared machines): `cargo test --release --test moment_arm_surface parse_time -- --nocapture`.
+    let text = surface_text();
+    let best = (0..5)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            std::hint::black_box(MomentArmSurface::parse(&text, "s.csv").unwrap());
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "parse of the embedded surface ({} bytes): fastest of 5 {:.1} ms",
+        text.len(),
+        best * 1e3
+    );
+}

@@ -609,6 +609,7 @@ impl DesignComparison {
                 100.0 * d.likeliest_rise.1.p
             ));
         }
+        md.push('\n');
         md
     }
 }

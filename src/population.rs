@@ -201,11 +201,21 @@ impl Population {
     /// assert_ne!(pop.subject(&model, 3).unwrap().t1_s, pop.subject(&model, 4).unwrap().t1_s);
     /// ```
     pub fn subject(&self, model: &Model, index: usize) -> Result<Subject> {
+        self.draw(model, index, true)
+    }
+
+    /// Subject `index`'s draws without their descriptions (the same numbers as [`Population::subject`]).
+    pub fn subject_undescribed(&self, model: &Model, index: usize) -> Result<Subject> {
+        self.draw(model, index, false)
+    }
+
+    fn draw(&self, model: &Model, index: usize, describe: bool) -> Result<Subject> {
         // One stream per (seed, subject, source): switching a source on or off leaves the others' draws alone.
         let stream = |s: Source| {
             Rng::new(self.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((s as u64 + 1) << 56))
         };
         let mut subject = Subject::nominal(model, index);
+        subject.describe = describe;
         for &s in &self.sources {
             let mut rng = stream(s);
             subject.draw(s, model, &mut rng)?;
@@ -268,8 +278,10 @@ pub struct Subject {
     pub peak_force_factor: Vec50,
     /// Factor on each muscle's drive amplitude.
     pub drive_factor: Vec50,
-    /// How unusual the draws are, per active source.
+    /// How unusual the draws are, per active source (empty when drawn for evaluation only).
     pub deviations: Vec<Deviation>,
+    /// Whether the draws are described in `deviations` (formatting them costs more than evaluating a case).
+    describe: bool,
 }
 
 /// A subject's limb in one posture.
@@ -309,6 +321,7 @@ impl Subject {
             peak_force_factor: Vec50::repeat(1.0),
             drive_factor: Vec50::repeat(1.0),
             deviations: Vec::new(),
+            describe: true,
         }
     }
 
@@ -319,12 +332,14 @@ impl Subject {
         }
         let (j, zj) = largest_muscle(&z);
         let factors = Vec50::from_iterator(z.iter().map(|v| (sd * v).exp()));
-        self.deviations.push(Deviation {
-            source,
-            z: zj.abs(),
-            typical_z: typical_largest_z(N_MUSCLES),
-            detail: format!("{} {what} × {:.2}", crate::dof::MUSCLE_NAMES[j], factors[j]),
-        });
+        if self.describe {
+            self.deviations.push(Deviation {
+                source,
+                z: zj.abs(),
+                typical_z: typical_largest_z(N_MUSCLES),
+                detail: format!("{} {what} × {:.2}", crate::dof::MUSCLE_NAMES[j], factors[j]),
+            });
+        }
         factors
     }
 
@@ -342,33 +357,37 @@ impl Subject {
                         }
                     }
                 }
-                self.deviations.push(Deviation {
-                    source,
-                    z: worst.1.abs(),
-                    typical_z: typical_largest_z(2 * N_MUSCLES),
-                    detail: format!(
-                        "{} t1 {:.1} ms, t2 {:.1} ms",
-                        crate::dof::MUSCLE_NAMES[worst.0],
-                        1e3 * self.t1_s[worst.0],
-                        1e3 * self.t2_s[worst.0]
-                    ),
-                });
+                if self.describe {
+                    self.deviations.push(Deviation {
+                        source,
+                        z: worst.1.abs(),
+                        typical_z: typical_largest_z(2 * N_MUSCLES),
+                        detail: format!(
+                            "{} t1 {:.1} ms, t2 {:.1} ms",
+                            crate::dof::MUSCLE_NAMES[worst.0],
+                            1e3 * self.t1_s[worst.0],
+                            1e3 * self.t2_s[worst.0]
+                        ),
+                    });
+                }
             }
             Source::BodySize => self.draw_body(rng)?,
             Source::CoContraction => {
                 let u = rng.uniform();
                 let (lo, hi) = CO_CONTRACTION_RANGE;
                 self.co_contraction = (lo.ln() + u * (hi.ln() - lo.ln())).exp();
-                self.deviations.push(Deviation {
-                    source,
-                    z: crate::stats::normal_quantile(u.clamp(1e-12, 1.0 - 1e-12)).abs(),
-                    typical_z: typical_largest_z(1),
-                    detail: format!(
-                        "co-contraction: K × {:.2}, D × {:.2}",
-                        self.co_contraction,
-                        self.co_contraction.sqrt()
-                    ),
-                });
+                if self.describe {
+                    self.deviations.push(Deviation {
+                        source,
+                        z: crate::stats::normal_quantile(u.clamp(1e-12, 1.0 - 1e-12)).abs(),
+                        typical_z: typical_largest_z(1),
+                        detail: format!(
+                            "co-contraction: K × {:.2}, D × {:.2}",
+                            self.co_contraction,
+                            self.co_contraction.sqrt()
+                        ),
+                    });
+                }
             }
             Source::MomentArms => {
                 self.moment_arm_factor = self.per_muscle(source, MOMENT_ARM_LOG_SD, rng, "moment arms")
@@ -381,12 +400,14 @@ impl Subject {
                 let (z1, z2) = (rng.normal(0.0, 1.0), rng.normal(0.0, 1.0));
                 self.damping_factor = (IMPEDANCE_LOG_SD * z1).exp();
                 self.stiffness_factor = (IMPEDANCE_LOG_SD * z2).exp();
-                self.deviations.push(Deviation {
-                    source,
-                    z: z1.abs().max(z2.abs()),
-                    typical_z: typical_largest_z(2),
-                    detail: format!("D × {:.2}, K × {:.2}", self.damping_factor, self.stiffness_factor),
-                });
+                if self.describe {
+                    self.deviations.push(Deviation {
+                        source,
+                        z: z1.abs().max(z2.abs()),
+                        typical_z: typical_largest_z(2),
+                        detail: format!("D × {:.2}, K × {:.2}", self.damping_factor, self.stiffness_factor),
+                    });
+                }
             }
         }
         Ok(())
@@ -417,12 +438,14 @@ impl Subject {
             mass_kg: Some(mass),
             sex: Some(sex),
         });
-        self.deviations.push(Deviation {
-            source: Source::BodySize,
-            z: zs.abs().max(zb.abs()),
-            typical_z: typical_largest_z(2),
-            detail: format!("{} {:.2} m, {:.0} kg", sex.name(), stature, mass),
-        });
+        if self.describe {
+            self.deviations.push(Deviation {
+                source: Source::BodySize,
+                z: zs.abs().max(zb.abs()),
+                typical_z: typical_largest_z(2),
+                detail: format!("{} {:.2} m, {:.0} kg", sex.name(), stature, mass),
+            });
+        }
         Ok(())
     }
 

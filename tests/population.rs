@@ -277,3 +277,27 @@ fn a_plan_json_whose_spec_changed_is_refused() {
     assert_eq!(code, 2);
     assert!(err.contains("changed since"), "{err}");
 }
+
+#[test]
+fn undescribed_subjects_have_the_same_draws() {
+    let model = common::default_model();
+    let pop = population(50, Source::ALL.to_vec());
+    for i in 0..50 {
+        let (a, b) = (
+            pop.subject(&model, i).unwrap(),
+            pop.subject_undescribed(&model, i).unwrap(),
+        );
+        assert_eq!(a.deviations.len(), Source::ALL.len());
+        assert!(b.deviations.is_empty());
+        assert_eq!((a.t1_s, a.t2_s, a.co_contraction), (b.t1_s, b.t2_s, b.co_contraction));
+        assert_eq!(
+            (a.damping_factor, a.stiffness_factor),
+            (b.damping_factor, b.stiffness_factor)
+        );
+        assert_eq!(
+            (a.moment_arm_factor, a.peak_force_factor, a.drive_factor),
+            (b.moment_arm_factor, b.peak_force_factor, b.drive_factor)
+        );
+        assert_eq!(a.patient, b.patient);
+    }
+}

@@ -177,7 +177,7 @@ impl<'a> PlanOnPopulation<'a> {
     pub fn subject(&self, population: &Population, index: usize) -> Result<SubjectOutcome> {
         let model = self.problem.model;
         let spec = self.problem.spec;
-        let subject = population.subject(model, index)?;
+        let subject = population.subject_undescribed(model, index)?;
         let chain = subject.chain(model)?;
         let hand = spec.objective.output == Output::Hand;
         let n_out = self.problem.n_outputs();

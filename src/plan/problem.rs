@@ -504,7 +504,7 @@ fn subject_cases(
     let (mut cases, mut limbs, mut force) = (Vec::new(), Vec::new(), Vec::new());
     for s in 0..population.map_or(1, |p| p.subjects) {
         let subject = match population {
-            Some(p) => p.subject(model, s)?,
+            Some(p) => p.subject_undescribed(model, s)?,
             None => crate::population::Subject::nominal(model, 0),
         };
         let chain = subject.chain(model)?;

@@ -229,7 +229,34 @@ pub fn parse_motion(text: &str, file: &str) -> Result<Recording> {
     let lines: Vec<&str> = text.lines().map(|l| l.strip_suffix('\r').unwrap_or(l)).collect();
     let at = |line: usize, byte: usize| Location::at(file, line + 1, char_column(lines[line], byte));
 
-    // Header block.
+    let header = motion_header(&lines, file)?;
+    let cols = motion_labels(&lines, file, &header)?;
+    let (time_s, samples, time_at) = motion_rows(&lines, file, &header, &cols)?;
+    let end = Location::at(file, lines.len() + 1, 1);
+    let sample_rate_hz = check_time(&time_s, |r| at(time_at[r].0, time_at[r].1), &end)?;
+    let channels = cols
+        .kept
+        .iter()
+        .zip(samples)
+        .map(|(&(_, c), samples)| Channel {
+            quantity: Quantity::Coordinate(c),
+            unit: Unit::Radian,
+            samples,
+        })
+        .collect();
+    Ok(Recording {
+        source: file.to_string(),
+        time_s,
+        channels,
+        ignored: cols.ignored,
+        sample_rate_hz,
+    })
+}
+
+/// The OpenSim header up to `endheader`: the angle unit, the declared row and column counts, and the index of
+/// the `endheader` line.
+fn motion_header(lines: &[&str], file: &str) -> Result<MotionHeader> {
+    let at = |line: usize, byte: usize| Location::at(file, line + 1, char_column(lines[line], byte));
     let mut in_degrees: Option<bool> = None;
     let mut n_rows: Option<(usize, Location)> = None;
     let mut n_columns: Option<(usize, Location)> = None;
@@ -291,11 +318,29 @@ pub fn parse_motion(text: &str, file: &str) -> Result<Recording> {
             found: "no `inDegrees` line".into(),
         });
     };
-    let to_rad = if in_degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
 
-    // Column labels.
-    let mut rest = (end_header + 1..lines.len()).filter(|&k| !lines[k].trim().is_empty());
-    let Some(label_row) = rest.next() else {
+    Ok(MotionHeader {
+        in_degrees,
+        n_rows,
+        n_columns,
+        end_header,
+    })
+}
+
+/// What a motion file's header says.
+struct MotionHeader {
+    in_degrees: bool,
+    n_rows: Option<(usize, Location)>,
+    n_columns: Option<(usize, Location)>,
+    end_header: usize,
+}
+
+/// The column labels after the header: their row, every label with its byte offset, the coordinate columns
+/// kept (column index, coordinate) and the other labels (ignored).
+fn motion_labels<'a>(lines: &[&'a str], file: &str, header: &MotionHeader) -> Result<MotionLabels<'a>> {
+    let at = |line: usize, byte: usize| Location::at(file, line + 1, char_column(lines[line], byte));
+    let end_header = header.end_header;
+    let Some(label_row) = (end_header + 1..lines.len()).find(|&k| !lines[k].trim().is_empty()) else {
         return Err(Error::Parse {
             location: Location::at(file, lines.len() + 1, 1),
             expected: "a row of column labels starting with `time` after `endheader`".into(),
@@ -349,7 +394,7 @@ pub fn parse_motion(text: &str, file: &str) -> Result<Recording> {
             ),
         });
     }
-    if let Some((n, location)) = &n_columns {
+    if let Some((n, location)) = &header.n_columns {
         if *n != labels.len() {
             return Err(Error::Invalid {
                 location: location.clone(),
@@ -362,7 +407,36 @@ pub fn parse_motion(text: &str, file: &str) -> Result<Recording> {
         }
     }
 
-    // Data rows.
+    Ok(MotionLabels {
+        label_row,
+        labels,
+        kept,
+        ignored,
+    })
+}
+
+/// A motion file's column labels.
+struct MotionLabels<'a> {
+    label_row: usize,
+    labels: Vec<(usize, &'a str)>,
+    kept: Vec<(usize, Coordinate)>,
+    ignored: Vec<String>,
+}
+
+/// Times (s), each kept coordinate's samples (rad), and each time's (line, byte).
+type MotionRows = (Vec<f64>, Vec<Vec<f64>>, Vec<(usize, usize)>);
+
+/// The data rows after the labels: times (with their line and byte) and the kept coordinates' samples (rad).
+fn motion_rows(
+    lines: &[&str],
+    file: &str,
+    header: &MotionHeader,
+    cols: &MotionLabels,
+) -> Result<MotionRows> {
+    let at = |line: usize, byte: usize| Location::at(file, line + 1, char_column(lines[line], byte));
+    let (in_degrees, label_row, labels, kept) = (header.in_degrees, cols.label_row, &cols.labels, &cols.kept);
+    let to_rad = if in_degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
+    let rest = (label_row + 1..lines.len()).filter(|&k| !lines[k].trim().is_empty());
     let mut time_s: Vec<f64> = Vec::new();
     let mut samples: Vec<Vec<f64>> = vec![Vec::new(); kept.len()];
     let mut time_at: Vec<(usize, usize)> = Vec::new();
@@ -406,7 +480,7 @@ pub fn parse_motion(text: &str, file: &str) -> Result<Recording> {
             }
         }
     }
-    if let Some((n, location)) = &n_rows {
+    if let Some((n, location)) = &header.n_rows {
         if *n != time_s.len() {
             return Err(Error::Invalid {
                 location: location.clone(),
@@ -414,24 +488,7 @@ pub fn parse_motion(text: &str, file: &str) -> Result<Recording> {
             });
         }
     }
-    let end = Location::at(file, lines.len() + 1, 1);
-    let sample_rate_hz = check_time(&time_s, |r| at(time_at[r].0, time_at[r].1), &end)?;
-    let channels = kept
-        .iter()
-        .zip(samples)
-        .map(|(&(_, c), samples)| Channel {
-            quantity: Quantity::Coordinate(c),
-            unit: Unit::Radian,
-            samples,
-        })
-        .collect();
-    Ok(Recording {
-        source: file.to_string(),
-        time_s,
-        channels,
-        ignored,
-        sample_rate_hz,
-    })
+    Ok((time_s, samples, time_at))
 }
 
 /// `value · to_rad`, refused beyond ±[`MAX_ANGLE_RAD`]; `hint` says how the unit was chosen.

@@ -427,12 +427,7 @@ struct MotionLabels<'a> {
 type MotionRows = (Vec<f64>, Vec<Vec<f64>>, Vec<(usize, usize)>);
 
 /// The data rows after the labels: times (with their line and byte) and the kept coordinates' samples (rad).
-fn motion_rows(
-    lines: &[&str],
-    file: &str,
-    header: &MotionHeader,
-    cols: &MotionLabels,
-) -> Result<MotionRows> {
+fn motion_rows(lines: &[&str], file: &str, header: &MotionHeader, cols: &MotionLabels) -> Result<MotionRows> {
     let at = |line: usize, byte: usize| Location::at(file, line + 1, char_column(lines[line], byte));
     let (in_degrees, label_row, labels, kept) = (header.in_degrees, cols.label_row, &cols.labels, &cols.kept);
     let to_rad = if in_degrees { std::f64::consts::PI / 180.0 } else { 1.0 };

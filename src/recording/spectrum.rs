@@ -776,32 +776,14 @@ impl Welch {
         }))
     }
 
-    /// Detrends, windows, transforms and averages. Returns the cross-spectrum and which channels are flat.
-    fn compute(&mut self, recording: &Recording, shape: &Shape) -> Result<(CrossSpectrum, Vec<bool>)> {
-        let Shape { n, hop, segments } = *shape;
-        let fs = recording.sample_rate_hz();
+    /// Removes each channel's whole-recording least-squares line (on the sample index: the sampling is
+    /// uniform) into `detrended`; a channel whose residual is below [`FLAT_RELATIVE`] of its largest value is
+    /// flat (zeroed, and reported `true`).
+    fn detrend(&mut self, recording: &Recording) -> Vec<bool> {
         let len = recording.len();
         let c = recording.channels().len();
-        let bins = n / 2 + 1;
-
-        // Plans and buffers: made once per segment length, reused across recordings.
-        if self.window.len() != n || self.plan.is_none() {
-            let plan = self.planner.plan_fft_forward(n);
-            self.scratch = plan.make_scratch_vec();
-            self.input = plan.make_input_vec();
-            self.output = plan.make_output_vec();
-            self.plan = Some(plan);
-            self.window = (0..n)
-                .map(|t| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * t as f64 / n as f64).cos())
-                .collect();
-        }
-        let plan = Arc::clone(self.plan.as_ref().expect("planned above"));
-        self.spectra.clear();
-        self.spectra.resize(c * bins, Complex64::new(0.0, 0.0));
         self.detrended.clear();
         self.detrended.resize(c * len, 0.0);
-
-        // Whole-recording least-squares line per channel, on the sample index (the sampling is uniform).
         let mut flat = vec![false; c];
         let centre = (len - 1) as f64 / 2.0;
         let sxx: f64 = (0..len).map(|t| (t as f64 - centre).powi(2)).sum();
@@ -826,6 +808,33 @@ impl Welch {
                 out.fill(0.0);
             }
         }
+
+        flat
+    }
+
+    /// Detrends, windows, transforms and averages. Returns the cross-spectrum and which channels are flat.
+    fn compute(&mut self, recording: &Recording, shape: &Shape) -> Result<(CrossSpectrum, Vec<bool>)> {
+        let Shape { n, hop, segments } = *shape;
+        let fs = recording.sample_rate_hz();
+        let len = recording.len();
+        let c = recording.channels().len();
+        let bins = n / 2 + 1;
+
+        // Plans and buffers: made once per segment length, reused across recordings.
+        if self.window.len() != n || self.plan.is_none() {
+            let plan = self.planner.plan_fft_forward(n);
+            self.scratch = plan.make_scratch_vec();
+            self.input = plan.make_input_vec();
+            self.output = plan.make_output_vec();
+            self.plan = Some(plan);
+            self.window = (0..n)
+                .map(|t| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * t as f64 / n as f64).cos())
+                .collect();
+        }
+        let plan = Arc::clone(self.plan.as_ref().expect("planned above"));
+        self.spectra.clear();
+        self.spectra.resize(c * bins, Complex64::new(0.0, 0.0));
+        let flat = self.detrend(recording);
 
         // Welch averaging of the upper triangle X_i conj(X_k); the lower one is its conjugate. Each
         // channel's FFT goes to `output`, then into the bin-major `spectra` (bin m's channels contiguous),

@@ -114,6 +114,27 @@ pub const MUSCLE_NAMES: [&str; N_MUSCLES] = [
     "EDCR", "EDCM", "EDCI", "EDM", "EIP", "EPL", "EPB", "FPL", "APL",
 ];
 
+/// A per-muscle file (drive CSVs) must give every muscle a row: `given(j)` says whether muscle j has one; the
+/// error names the file and every missing muscle.
+///
+/// ```
+/// let err = tremorplan::dof::require_every_muscle(|j| j != 2, "drive.csv").unwrap_err();
+/// assert!(err.to_string().contains("missing: DELT3"));
+/// ```
+pub fn require_every_muscle(given: impl Fn(usize) -> bool, file: &str) -> Result<()> {
+    let missing: Vec<&str> = (0..N_MUSCLES).filter(|&j| !given(j)).map(|j| MUSCLE_NAMES[j]).collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(Error::Invalid {
+        location: Location::file(file),
+        message: format!(
+            "every muscle needs a row (amplitude 0 for none); missing: {}",
+            missing.join(", ")
+        ),
+    })
+}
+
 /// The index of a muscle abbreviation (exact, then case-insensitive); the error lists the valid names.
 ///
 /// ```

@@ -176,6 +176,13 @@ impl OutputDir {
         &self.written
     }
 
+    /// [`OutputDir::commit`], then the line a command prints: `wrote a, b to DIR`.
+    pub fn commit_and_describe(self) -> Result<String> {
+        let dir = self.target().display().to_string();
+        let files = self.commit()?;
+        Ok(format!("wrote {} to {dir}\n", files.join(", ")))
+    }
+
     /// Moves the finished folder into place (replacing an earlier output of the same command) and returns the
     /// files written.
     pub fn commit(mut self) -> Result<Vec<String>> {

@@ -183,9 +183,7 @@ pub fn design(args: DesignArgs, console: &mut Console) -> Result<Outcome> {
     text.push_str(&plan.summary);
     text.push('\n');
     if let Some(folder) = folder {
-        let dir = folder.target().display().to_string();
-        let files = folder.commit()?;
-        text.push_str(&format!("wrote {} to {dir}\n", files.join(", ")));
+        text.push_str(&folder.commit_and_describe()?);
     }
     console.print(&text)?;
     Ok(Outcome::Ok)
@@ -261,9 +259,7 @@ pub fn evaluate(args: EvaluateArgs, console: &mut Console) -> Result<Outcome> {
     warn_all(console, &warnings);
     let mut text = summary_lines(&report);
     if let Some(folder) = folder {
-        let dir = folder.target().display().to_string();
-        let files = folder.commit()?;
-        text.push_str(&format!("wrote {} to {dir}\n", files.join(", ")));
+        text.push_str(&folder.commit_and_describe()?);
     }
     console.print(&text)?;
     Ok(Outcome::Ok)

@@ -254,9 +254,7 @@ pub fn run(args: PopulationArgs, console: &mut Console) -> Result<Outcome> {
         write_population(folder, &outputs)?;
     }
     if let Some(folder) = folder {
-        let dir = folder.target().display().to_string();
-        let files = folder.commit()?;
-        text.push_str(&format!("wrote {} to {dir}\n", files.join(", ")));
+        text.push_str(&folder.commit_and_describe()?);
     }
     console.print(&text)?;
     Ok(Outcome::Ok)

@@ -17,7 +17,7 @@
 use std::path::{Path, PathBuf};
 
 use super::Inference;
-use crate::dof::{Vec50, MUSCLE_NAMES, N_MUSCLES};
+use crate::dof::{Vec50, MUSCLE_NAMES};
 use crate::error::{Error, Location, Result};
 use crate::output::fmt_num;
 use crate::table::Table;
@@ -172,19 +172,7 @@ pub fn parse_inferred_drive(text: &str, path: &Path) -> Result<InferredDrive> {
             });
         }
     }
-    let missing: Vec<&str> = (0..N_MUSCLES)
-        .filter(|&j| values[0][j].is_nan())
-        .map(|j| MUSCLE_NAMES[j])
-        .collect();
-    if !missing.is_empty() {
-        return Err(Error::Invalid {
-            location: Location::file(&file),
-            message: format!(
-                "every muscle needs a row (amplitude 0 for none); missing: {}",
-                missing.join(", ")
-            ),
-        });
-    }
+    crate::dof::require_every_muscle(|j| !values[0][j].is_nan(), &file)?;
     if values[0].iter().all(|a| *a == 0.0) {
         return Err(Error::Invalid {
             location: Location::file(&file),

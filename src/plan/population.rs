@@ -540,20 +540,22 @@ pub fn compare_designs(
     designs: &[LabelledDesign],
     population: &Population,
 ) -> Result<DesignComparison> {
-    let aggregate_of = |values: Vec<f64>| match robust.aggregate() {
-        super::spec::Aggregate::Cvar { alpha } => super::objective::cvar(&mut values.clone(), alpha),
+    let aggregate_of = |mut values: Vec<f64>| match robust.aggregate() {
+        super::spec::Aggregate::Cvar { alpha } => super::objective::cvar(&mut values, alpha),
         _ => values.iter().sum::<f64>() / values.len().max(1) as f64,
     };
+    let none = vec![0.0; robust.n_impedance()];
+    let before = nominal.evaluate(&none, &Problem::no_reduction())?.objective;
     let mut out = Vec::new();
     let mut held_out_without = f64::NAN;
     for (label, x, scale, devices) in designs {
         let on = PlanOnPopulation::new(nominal, x, scale)?;
         let outcomes = on.evaluate(population, &crate::progress::Silent)?;
-        held_out_without = aggregate_of(outcomes.iter().map(|o| o.before).collect());
+        // Every design's "before" is the same subject without devices.
+        if out.is_empty() {
+            held_out_without = aggregate_of(outcomes.iter().map(|o| o.before).collect());
+        }
         let s = summarize(nominal, population, &outcomes)?;
-        let before = nominal
-            .evaluate(&vec![0.0; x.len()], &Problem::no_reduction())?
-            .objective;
         let after = nominal.evaluate(x, scale)?.objective;
         let likeliest_rise = s.outputs.iter().chain(&s.dofs).map(|o| (o.label.clone(), o.rise)).fold(
             (String::new(), Probability { p: -1.0, se: 0.0 }),

@@ -207,12 +207,10 @@ impl<'a> Problem<'a> {
             devices,
             limbs,
             subjects,
-            aggregate: if robust {
+            aggregate: if robust || !spec.objective.aggregate.over_population() {
                 spec.objective.aggregate
-            } else if spec.objective.aggregate.over_population() {
-                Aggregate::MeanSquare
             } else {
-                spec.objective.aggregate
+                Aggregate::MeanSquare
             },
             sqrt_w: spec.objective.weights.iter().map(|w| w.sqrt()).collect(),
             force,

@@ -11,7 +11,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::device::{BudgetKind, DeviceConfig, DeviceSpec, Keys, RawTable};
-use crate::dof::{Vec50, DOF_NAMES, HAND_AXES, MUSCLE_NAMES, N_MUSCLES};
+use crate::dof::{Vec50, DOF_NAMES, HAND_AXES, MUSCLE_NAMES};
 use crate::error::{Error, Location, Result};
 use crate::table::{span_location, toml_error, Table};
 
@@ -580,19 +580,7 @@ pub fn read_drive_csv(path: &Path) -> Result<(Vec50, Vec50)> {
         amp[j] = a;
         phase[j] = t.number(&row[2])?.to_radians();
     }
-    let missing: Vec<&str> = (0..N_MUSCLES)
-        .filter(|&j| amp[j].is_nan())
-        .map(|j| MUSCLE_NAMES[j])
-        .collect();
-    if !missing.is_empty() {
-        return Err(Error::Invalid {
-            location: Location::file(&file),
-            message: format!(
-                "every muscle needs a row (amplitude 0 for none); missing: {}",
-                missing.join(", ")
-            ),
-        });
-    }
+    crate::dof::require_every_muscle(|j| !amp[j].is_nan(), &file)?;
     if amp.iter().all(|a| *a == 0.0) {
         return Err(Error::Invalid {
             location: Location::file(&file),

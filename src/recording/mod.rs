@@ -137,16 +137,8 @@ pub enum Coordinate {
     Deviation,
 }
 
-/// The OpenSim names of the seven [`Coordinate`]s, in order.
-pub const COORDINATE_NAMES: [&str; 7] = [
-    "elv_angle",
-    "shoulder_elv",
-    "shoulder_rot",
-    "elbow_flexion",
-    "pro_sup",
-    "flexion",
-    "deviation",
-];
+/// The OpenSim names of the seven [`Coordinate`]s, in order (the surface's coordinates).
+pub use crate::surface::COORDINATE_NAMES;
 
 impl Coordinate {
     /// All seven, in order.

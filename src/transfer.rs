@@ -9,6 +9,10 @@
 //!    multiply–adds in 8-wide columns);
 //! 3. G = X diag(f) scales each column by the complex force response f_j = C_j h_j(ω).
 //!
+//! For independent random-phase drives only each output's power is needed, not G: with the torque spectral
+//! matrix Σ_τ = M diag(w |f|²) Mᵀ ([`TorqueBasis`]), the power of an output row p is the quadratic form
+//! p Z⁻¹ Σ_τ Z⁻ᴴ pᵀ ([`TransferKernel::projected_powers_into`]), which skips the product with the 50 columns.
+//!
 //! No allocation happens per frequency. [`crate::propagation::PostureResponse::compute`] (nalgebra's LU and
 //! complex products) is the exact reference: tests check the kernel against it to 1e-10 relative.
 
@@ -293,22 +297,7 @@ impl TransferKernel {
             out.len()
         );
         let inv = self.invert(&self.impedance(omega, extra), omega)?;
-        // W = P Z⁻¹, stored w[k][o] for column k of Z⁻¹ and row o of P, accumulated over r with the rows as
-        // 16 lanes (vectorizes; unused lanes stay 0).
-        let (mut wr, mut wi) = ([[0.0; MAX_PROJECTED]; N_DOF], [[0.0; MAX_PROJECTED]; N_DOF]);
-        for r in 0..N_DOF {
-            let mut pr = [0.0; MAX_PROJECTED];
-            for (o, p) in projection.iter().enumerate() {
-                pr[o] = p[r];
-            }
-            for k in 0..N_DOF {
-                let (a, b) = (inv.re[k][r], inv.im[k][r]);
-                for o in 0..MAX_PROJECTED {
-                    wr[k][o] += pr[o] * a;
-                    wi[k][o] += pr[o] * b;
-                }
-            }
-        }
+        let (wr, wi) = project(&inv, projection);
         for j in 0..N_MUSCLES {
             let m = &self.moment_arms[j];
             let (mut yr, mut yi) = ([0.0; MAX_PROJECTED], [0.0; MAX_PROJECTED]);
@@ -324,6 +313,52 @@ impl TransferKernel {
                 *y = Complex64::new(yr[o] * f.re - yi[o] * f.im, yr[o] * f.im + yi[o] * f.re);
             }
         }
+        Ok(())
+    }
+
+    dispatched! {
+        /// The tremor power of each row p of `projection` (a unit vector picks a DOF's rotation, rad²; a
+        /// Jacobian row a hand axis, m²) when the joint torques have the spectral matrix `torque_covariance`
+        /// ([`TorqueBasis::covariance`]): p Z⁻¹ Σ_τ Z⁻ᴴ pᵀ, with a device's ΔZ added to Z if given,
+        /// into `out[..projection.len()]`. At most [`MAX_PROJECTED`] rows. Equal to Σ_j w_j |(P G)_{·j}|² of
+        /// [`TransferKernel::projected_into`] (tested to 1e-10 relative) at about a third of its cost.
+        pub fn projected_powers_into(&self, omega: f64, torque_covariance: &Mat7, extra: Option<&CMat7>, projection: &[[f64; N_DOF]], out: &mut [f64]) -> Result<()> = projected_powers_impl
+    }
+
+    #[inline(always)]
+    fn projected_powers_impl(
+        &self,
+        omega: f64,
+        torque_covariance: &Mat7,
+        extra: Option<&CMat7>,
+        projection: &[[f64; N_DOF]],
+        out: &mut [f64],
+    ) -> Result<()> {
+        let n = projection.len();
+        assert!(
+            n <= MAX_PROJECTED && out.len() >= n,
+            "projection of {n} rows into {}",
+            out.len()
+        );
+        let inv = self.invert(&self.impedance(omega, extra), omega)?;
+        let (wr, wi) = project(&inv, projection);
+        // u = p Z⁻¹ = a + ib per row; Σ_τ real symmetric, so u Σ_τ uᴴ = a Σ_τ aᵀ + b Σ_τ bᵀ. V = Σ_τ Wᵀ per
+        // lane, then one dot product per lane.
+        let mut power = [0.0; MAX_PROJECTED];
+        for l in 0..N_DOF {
+            let (mut vr, mut vi) = ([0.0; MAX_PROJECTED], [0.0; MAX_PROJECTED]);
+            for k in 0..N_DOF {
+                let s = torque_covariance[(k, l)];
+                for o in 0..MAX_PROJECTED {
+                    vr[o] += s * wr[k][o];
+                    vi[o] += s * wi[k][o];
+                }
+            }
+            for o in 0..MAX_PROJECTED {
+                power[o] += vr[o] * wr[l][o] + vi[o] * wi[l][o];
+            }
+        }
+        out[..n].copy_from_slice(&power[..n]);
         Ok(())
     }
 
@@ -404,6 +439,133 @@ use dispatched;
 
 /// Most rows of a projection (7 DOF and 3 hand axes).
 pub const MAX_PROJECTED: usize = 16;
+
+/// Entries of a packed symmetric 7×7 matrix (the upper triangle).
+const PACKED: usize = N_DOF * (N_DOF + 1) / 2;
+/// [`PACKED`] rounded up to whole 4-wide registers.
+const PACKED_PAD: usize = 32;
+const _: () = assert!(PACKED <= PACKED_PAD);
+
+/// The outer products m_j m_jᵀ of one posture's 50 moment-arm columns (m²), packed, so that the torque
+/// spectral matrix of independent random-phase drives,
+///
+/// Σ_τ(ω) = Σ_j w_j |f_j(ω)|² m_j m_jᵀ ((N·m)²; real symmetric),
+///
+/// with f_j = C_j h_j(ω) muscle j's force response (N/MVC) and w_j its drive power (MVC²), is one
+/// matrix–vector product per frequency. With it a projected row's tremor power is one quadratic form,
+/// p Z⁻¹ Σ_τ Z⁻ᴴ pᵀ ([`TransferKernel::projected_powers_into`]), instead of a sum over the 50 muscles.
+///
+/// ```
+/// use tremorplan::propagation::{force_response, omega};
+/// use tremorplan::transfer::TorqueBasis;
+/// let model = tremorplan::Model::embedded_default().unwrap();
+/// let p = &model.postures[2];
+/// let force = force_response(&model.peak_forces(), &model.t1_s, &model.t2_s, omega(6.0));
+/// let sigma = TorqueBasis::new(&p.moment_arms).covariance(&force, &[1.0; 50]);
+/// // The same as M diag(|f|²) Mᵀ.
+/// let power = tremorplan::dof::Vec50::from_fn(|j, _| force[j].norm_sqr());
+/// let direct = p.moment_arms * nalgebra::Matrix::from_diagonal(&power) * p.moment_arms.transpose();
+/// assert!((sigma - direct).norm() <= 1e-12 * direct.norm());
+/// ```
+#[derive(Clone)]
+pub struct TorqueBasis {
+    outer: [[f64; PACKED_PAD]; N_MUSCLES],
+}
+
+impl TorqueBasis {
+    /// The outer products of the columns of `moment_arms` (m).
+    pub fn new(moment_arms: &Mat7x50) -> TorqueBasis {
+        let mut basis = TorqueBasis {
+            outer: [[0.0; PACKED_PAD]; N_MUSCLES],
+        };
+        basis.set(moment_arms);
+        basis
+    }
+
+    /// The outer products of the columns of `moment_arms` (m), in place (a loop over postures reuses one
+    /// basis instead of moving 12.8 kB per posture).
+    pub fn set(&mut self, moment_arms: &Mat7x50) {
+        // Column-major storage: muscle j's column is 7 consecutive values.
+        for (packed, m) in self.outer.iter_mut().zip(moment_arms.as_slice().chunks_exact(N_DOF)) {
+            let m: [f64; N_DOF] = std::array::from_fn(|k| m[k]);
+            let mut e = 0;
+            for k in 0..N_DOF {
+                for l in k..N_DOF {
+                    packed[e] = m[k] * m[l];
+                    e += 1;
+                }
+            }
+        }
+    }
+
+    /// Σ_τ for force responses `force` (N/MVC) and drive powers `weights` (MVC²).
+    pub fn covariance(&self, force: &CVec50, weights: &[f64; N_MUSCLES]) -> Mat7 {
+        let packed = self.packed_dispatched(force, weights);
+        let mut sigma = Mat7::zeros();
+        let mut e = 0;
+        for k in 0..N_DOF {
+            for l in k..N_DOF {
+                sigma[(k, l)] = packed[e];
+                sigma[(l, k)] = packed[e];
+                e += 1;
+            }
+        }
+        sigma
+    }
+
+    /// Σ_j c_j outer_j with c_j = w_j |f_j|², over whole 4-wide registers, compiled for AVX2 when the
+    /// processor has it (as [`TransferKernel`]'s loops; no FMA, so the bits are the same on every machine).
+    fn packed_dispatched(&self, force: &CVec50, weights: &[f64; N_MUSCLES]) -> [f64; PACKED_PAD] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            unsafe fn with_avx2(basis: &TorqueBasis, force: &CVec50, weights: &[f64; N_MUSCLES]) -> [f64; PACKED_PAD] {
+                basis.packed(force, weights)
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor was just checked to support AVX2.
+                return unsafe { with_avx2(self, force, weights) };
+            }
+        }
+        self.packed(force, weights)
+    }
+
+    #[inline(always)]
+    fn packed(&self, force: &CVec50, weights: &[f64; N_MUSCLES]) -> [f64; PACKED_PAD] {
+        let mut sum = [0.0; PACKED_PAD];
+        for (j, outer) in self.outer.iter().enumerate() {
+            let c = weights[j] * force[j].norm_sqr();
+            for e in 0..PACKED_PAD {
+                sum[e] += c * outer[e];
+            }
+        }
+        sum
+    }
+}
+
+/// W = P Z⁻¹ (real and imaginary parts), stored `w[k][o]` for column k of Z⁻¹ and row o of P, accumulated
+/// over r with the rows as 16 lanes (vectorizes; unused lanes stay 0).
+#[inline(always)]
+fn project(inv: &Split7, projection: &[[f64; N_DOF]]) -> (Lanes, Lanes) {
+    let (mut wr, mut wi) = ([[0.0; MAX_PROJECTED]; N_DOF], [[0.0; MAX_PROJECTED]; N_DOF]);
+    for r in 0..N_DOF {
+        let mut pr = [0.0; MAX_PROJECTED];
+        for (o, p) in projection.iter().enumerate() {
+            pr[o] = p[r];
+        }
+        for k in 0..N_DOF {
+            let (a, b) = (inv.re[k][r], inv.im[k][r]);
+            for o in 0..MAX_PROJECTED {
+                wr[k][o] += pr[o] * a;
+                wi[k][o] += pr[o] * b;
+            }
+        }
+    }
+    (wr, wi)
+}
+
+/// Per DOF k, one value per projected row (lane).
+type Lanes = [[f64; MAX_PROJECTED]; N_DOF];
 
 /// (Re Z⁻¹) m and (Im Z⁻¹) m for one real column m, over whole padded columns (vectorizes).
 #[inline(always)]

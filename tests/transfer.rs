@@ -211,3 +211,45 @@ fn projected_rows_equal_projection_of_the_exact_solve() {
     println!("projected rows vs exact: {worst:.2e}");
     assert!(worst < 1e-10);
 }
+
+/// The quadratic form through the torque spectral matrix equals the sum over muscles of the projected rows'
+/// powers, with a device's ΔZ and uneven drive powers (checked against the exact solve's rows).
+#[test]
+fn projected_powers_equal_the_sum_over_muscles() {
+    let model = common::default_model();
+    let p = &model.postures[5];
+    let kernel = TransferKernel::new(p);
+    let w = omega(5.0);
+    let force = force_response(&model.peak_forces(), &model.t1_s, &model.t2_s, w);
+    let jv = p.hand_linear_jacobian().unwrap();
+    let mut projection: Vec<[f64; 7]> = (0..7)
+        .map(|i| std::array::from_fn(|k| f64::from(u8::from(k == i))))
+        .collect();
+    projection.extend((0..3).map(|r| std::array::from_fn(|k| jv[(r, k)])));
+    let weights: [f64; 50] = std::array::from_fn(|j| 0.01 * (1.0 + (j % 7) as f64));
+    let mut extra = CMat7::zeros();
+    extra[(3, 3)] = Complex64::new(2.0, 0.3);
+    extra[(5, 6)] = Complex64::new(0.1, 0.05);
+    extra[(6, 5)] = Complex64::new(0.1, 0.05);
+    let sigma = tremorplan::transfer::TorqueBasis::new(&p.moment_arms).covariance(&force, &weights);
+    let mut powers = [0.0; 10];
+    kernel
+        .projected_powers_into(w, &sigma, Some(&extra), &projection, &mut powers)
+        .unwrap();
+    let z = impedance(&p.inertia, &p.damping, &p.stiffness, w) + extra;
+    let torque = tremorplan::dof::CMat7x50::from_fn(|i, j| force[j] * p.moment_arms[(i, j)]);
+    let g = compliance(&z).unwrap() * torque;
+    let mut worst = 0.0f64;
+    for (o, row) in projection.iter().enumerate() {
+        let exact: f64 = (0..50)
+            .map(|j| {
+                let y: Complex64 = (0..7).map(|k| g[(k, j)] * row[k]).sum();
+                weights[j] * y.norm_sqr()
+            })
+            .sum();
+        assert!(exact > 0.0, "row {o} has no power");
+        worst = worst.max((powers[o] - exact).abs() / exact);
+    }
+    println!("projected powers vs exact: {worst:.2e} relative");
+    assert!(worst < 1e-10);
+}

@@ -79,7 +79,9 @@ impl DeLevaSegment {
 }
 
 fn de_leva_of(sex: Sex, segment: Segment) -> Result<DeLevaSegment> {
-    let t = Table::parse(DE_LEVA, DE_LEVA_FILE);
+    // Parsed once: a population run scales every subject (parsing per subject was a quarter of its time).
+    static TABLE: std::sync::OnceLock<Table> = std::sync::OnceLock::new();
+    let t = TABLE.get_or_init(|| Table::parse(DE_LEVA, DE_LEVA_FILE));
     for row in &t.rows[1..] {
         if row[0].text == sex.name() && row[1].text == segment.name() {
             let v = |k: usize| t.number(&row[k]);

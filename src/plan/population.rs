@@ -9,6 +9,9 @@
 //! `s_j`. Each output's tremor power is the scenario's weighted mean over (posture, frequency) cases of
 //! `|y|²` under the scenario's drive model, y the output's row of `P Z_s⁻¹ M_s diag(C_s h_s)`; the subject's
 //! objective is the spec's (mean-square or worst-case) over the objective's outputs, devices' costs excluded.
+//! Under random phases the power Σ_j w_j |y_j|² is evaluated as the quadratic form p Z_s⁻¹ Σ_τ Z_s⁻ᴴ pᵀ of
+//! the subject's torque spectral matrix ([`crate::transfer::TorqueBasis`]): the same number, at half the
+//! cost of the population run.
 //! The change of an output is `after / before − 1`.
 
 use num_complex::Complex64;
@@ -18,11 +21,11 @@ use serde::Serialize;
 use super::device::Added;
 use super::problem::Problem;
 use super::spec::{Aggregate, Drive, Output};
-use crate::dof::{Vec50, DOF_NAMES, N_DOF, N_MUSCLES};
+use crate::dof::{Mat7x50, Vec50, DOF_NAMES, N_DOF, N_MUSCLES};
 use crate::error::{Error, Result};
 use crate::population::{Deviation, Population, Source};
 use crate::propagation::omega;
-use crate::transfer::{TransferKernel, MAX_PROJECTED};
+use crate::transfer::{TorqueBasis, TransferKernel, MAX_PROJECTED};
 
 /// One subject's tremor before and after the plan.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -189,36 +192,76 @@ impl<'a> PlanOnPopulation<'a> {
             dofs: [(0.0, 0.0); N_DOF],
         };
         let mut worst = (0.0f64, 0.0f64);
-        let mut buf = [Complex64::new(0.0, 0.0); MAX_PROJECTED * N_MUSCLES];
+        // Rows for drives with phases (a random-phase drive needs none: its powers are quadratic forms).
+        let mut buf = Vec::new();
+        let mut basis = matches!(self.weights[0], RowWeights::Power(_)).then(|| TorqueBasis::new(&Mat7x50::zeros()));
         for (p, cases) in &self.postures {
             let posture = &model.postures[*p];
             let limb = subject.limb(model, posture, chain.as_ref());
+            // Unlabelled (a label per posture and subject is an allocation each): a singular Z is reported below.
             let kernel = TransferKernel::from_parts(
-                format!("{} (subject {index})", posture.label()),
+                String::new(),
                 &limb.inertia,
                 &limb.damping,
                 &limb.stiffness,
                 &limb.moment_arms,
             );
-            let mut projection: Vec<[f64; N_DOF]> = (0..N_DOF)
-                .map(|i| std::array::from_fn(|k| f64::from(u8::from(k == i))))
-                .collect();
+            if let Some(basis) = basis.as_mut() {
+                basis.set(&limb.moment_arms);
+            }
+            let mut rows = [[0.0; N_DOF]; N_DOF + 3];
+            for (i, row) in rows.iter_mut().enumerate().take(N_DOF) {
+                row[i] = 1.0;
+            }
             if hand {
                 let jac = limb.hand.ok_or_else(|| Error::ModelLacks {
                     model: model.name.clone(),
                     message: format!("has no hand Jacobian in posture {}", posture.label()),
                 })?;
-                projection.extend((0..3).map(|r| std::array::from_fn(|k| jac[(r, k)])));
+                for (r, row) in rows[N_DOF..].iter_mut().enumerate() {
+                    *row = std::array::from_fn(|k| jac[(r, k)]);
+                }
             }
-            let n = projection.len();
+            let n = if hand { N_DOF + 3 } else { N_DOF };
+            let projection = &rows[..n];
             for &c in cases {
                 let case = &self.problem.cases[c];
+                let singular = |_| {
+                    Error::Numerical(format!(
+                        "subject {index}, posture {} at {} Hz: the impedance matrix Z(ω) is singular (an undamped mode resonates there)",
+                        posture.label(),
+                        case.frequency_hz
+                    ))
+                };
                 let w = omega(case.frequency_hz);
                 let force = subject.force(model, w);
+                // Random phases: one torque spectral matrix per drive (shared when the plan reduces none).
+                let covariances = match (&self.weights, &basis) {
+                    ([RowWeights::Power(a), RowWeights::Power(b)], Some(basis)) => {
+                        let before = basis.covariance(&force, a);
+                        let after = if a == b { before } else { basis.covariance(&force, b) };
+                        Some([before, after])
+                    }
+                    _ => None,
+                };
                 for after in [false, true] {
                     let extra = if after { self.added[c].as_ref() } else { None };
-                    kernel.projected_into(w, &force, extra, &projection, &mut buf[..n * N_MUSCLES])?;
-                    let powers = self.weights[usize::from(after)].powers(&buf[..n * N_MUSCLES], n);
+                    let powers = match &covariances {
+                        Some(sigma) => {
+                            let mut powers = [0.0; MAX_PROJECTED];
+                            kernel
+                                .projected_powers_into(w, &sigma[usize::from(after)], extra, projection, &mut powers)
+                                .map_err(singular)?;
+                            powers
+                        }
+                        None => {
+                            buf.resize(n * N_MUSCLES, Complex64::new(0.0, 0.0));
+                            kernel
+                                .projected_into(w, &force, extra, projection, &mut buf)
+                                .map_err(singular)?;
+                            self.weights[usize::from(after)].powers(&buf[..n * N_MUSCLES], n)
+                        }
+                    };
                     let power = |o: usize| powers[o];
                     let pick = |pair: &mut (f64, f64), v: f64| {
                         if after {

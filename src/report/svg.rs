@@ -275,8 +275,14 @@ pub fn bar_chart(title: &str, labels: &[&str], values: &[f64], unit: &str) -> Re
                 RGBColor(33, 102, 172).filled(),
             ))
             .map_err(plot_err)?;
+            // Counts (whole numbers) print as such, not as "9.00".
+            let value = if v.fract() == 0.0 && v.abs() < 1e6 {
+                format!("{v:.0}")
+            } else {
+                tick_label(*v)
+            };
             root.draw(&Text::new(
-                tick_label(*v),
+                value,
                 (left + w.max(0) + 4, y + bar_h / 2),
                 font(10).pos(Pos::new(HPos::Left, VPos::Center)),
             ))

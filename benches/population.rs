@@ -60,6 +60,7 @@ fn bench(c: &mut Criterion) {
         subjects: 10_000,
         seed: 1,
         sources: Source::ALL.to_vec(),
+        drive_intervals: None,
     };
     let mut g = c.benchmark_group("plan_on_population");
     g.sample_size(10).measurement_time(Duration::from_secs(15));

@@ -11,6 +11,7 @@
 //! | `peak-forces` | C_j × e^{σz} | σ = 0.20 per muscle | **assumption** |
 //! | `impedance` | D × e^{σz₁}, K × e^{σz₂} | σ = 0.30 each | **assumption** |
 //! | `drive` | drive amplitude of muscle j × e^{σz} around the scenario's drive | σ = 0.50 per muscle | **assumption** |
+//! | `drive` (inferred drive) | amplitude of muscle j within its interval from the recordings | split normal about the fitted amplitude, each side's SD the interval's side / 2.576 (a 99 % interval, `infer`'s default), clipped to the interval; muscles independent | the inference's profile-likelihood intervals; the independence is an **assumption** (it ignores that a group's members share the group's power, so it overstates the spread within groups) |
 //!
 //! Assumed spreads are marked as such in every report; `data/SOURCES.md` lists them.
 
@@ -44,6 +45,41 @@ pub const IMPEDANCE_LOG_SD: f64 = 0.30;
 pub const DRIVE_LOG_SD: f64 = 0.50;
 /// Relative SD of the random time constants (the paper's 3 ms of 30 ms).
 pub const TIME_CONSTANT_REL_SD: f64 = 0.10;
+/// Standard-normal quantile of the two-sided 99 % intervals an inferred drive's are read as (`infer`'s default
+/// confidence): each side of an interval is this many SDs of the split normal subjects are drawn from.
+pub const INFERRED_INTERVAL_Z: f64 = 2.575_829_303_549;
+
+/// The intervals of an inferred drive (MVC), for the `drive` source to draw subjects' amplitudes within
+/// ([`Population::drive_intervals`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriveIntervals {
+    /// Fitted amplitude per muscle.
+    pub fitted: Vec50,
+    /// Smallest amplitude consistent with the recordings.
+    pub min: Vec50,
+    /// Largest amplitude consistent with the recordings.
+    pub max: Vec50,
+}
+
+impl DriveIntervals {
+    /// Muscle j's amplitude at standard-normal draw `z`: the fitted amplitude plus z SDs of the side `z` falls
+    /// on (the side's length / [`INFERRED_INTERVAL_Z`]), clipped to the interval.
+    ///
+    /// ```
+    /// use tremorplan::dof::Vec50;
+    /// use tremorplan::population::{DriveIntervals, INFERRED_INTERVAL_Z};
+    /// let mut iv = DriveIntervals { fitted: Vec50::zeros(), min: Vec50::zeros(), max: Vec50::zeros() };
+    /// iv.max[3] = 0.02; // fitted at 0, but up to 0.02 MVC is consistent with the recordings
+    /// assert_eq!(iv.amplitude(3, -1.0), 0.0);
+    /// assert!((iv.amplitude(3, 1.0) - 0.02 / INFERRED_INTERVAL_Z).abs() < 1e-15);
+    /// assert_eq!(iv.amplitude(3, 9.0), 0.02);
+    /// ```
+    pub fn amplitude(&self, j: usize, z: f64) -> f64 {
+        let (fit, lo, hi) = (self.fitted[j], self.min[j], self.max[j]);
+        let side = if z < 0.0 { fit - lo } else { hi - fit };
+        (fit + z * side / INFERRED_INTERVAL_Z).clamp(lo, hi)
+    }
+}
 
 /// A variation source.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
@@ -162,6 +198,11 @@ pub struct Population {
     pub seed: u64,
     /// Active sources, sorted.
     pub sources: Vec<Source>,
+    /// An inferred drive's intervals: with them the `drive` source draws each muscle's amplitude within its
+    /// interval ([`DriveIntervals::amplitude`]) instead of scaling the scenario's amplitudes. Set from the
+    /// scenario's drive by the planner ([`Population::with_drive_intervals`]).
+    #[serde(skip)]
+    pub drive_intervals: Option<DriveIntervals>,
 }
 
 impl Population {
@@ -186,6 +227,25 @@ impl Population {
         Ok(())
     }
 
+    /// The population with an inferred drive's intervals (or none).
+    pub fn with_drive_intervals(mut self, intervals: Option<DriveIntervals>) -> Population {
+        self.drive_intervals = intervals;
+        self
+    }
+
+    /// What a source varies in this population, in one line ([`Source::describe`], except the `drive` source
+    /// of an inferred drive, which draws within the drive's intervals).
+    pub fn describe(&self, s: Source) -> &'static str {
+        match (s, &self.drive_intervals) {
+            (Source::Drive, Some(_)) => {
+                "amplitude of each muscle within its inferred interval: split normal about the fitted amplitude, \
+                 SD = the interval's side / 2.576 (99 % intervals), clipped to the interval; muscles independent \
+                 (assumption)"
+            }
+            _ => s.describe(),
+        }
+    }
+
     /// Whether a source varies.
     pub fn has(&self, s: Source) -> bool {
         self.sources.contains(&s)
@@ -195,7 +255,7 @@ impl Population {
     ///
     /// ```
     /// use tremorplan::population::{Population, Source};
-    /// let pop = Population { subjects: 10, seed: 1, sources: Source::ALL.to_vec() };
+    /// let pop = Population { subjects: 10, seed: 1, sources: Source::ALL.to_vec(), drive_intervals: None };
     /// let model = tremorplan::Model::embedded_default().unwrap();
     /// assert_eq!(pop.subject(&model, 3).unwrap(), pop.subject(&model, 3).unwrap());
     /// assert_ne!(pop.subject(&model, 3).unwrap().t1_s, pop.subject(&model, 4).unwrap().t1_s);
@@ -218,7 +278,10 @@ impl Population {
         subject.describe = describe;
         for &s in &self.sources {
             let mut rng = stream(s);
-            subject.draw(s, model, &mut rng)?;
+            match (s, &self.drive_intervals) {
+                (Source::Drive, Some(intervals)) => subject.draw_within(intervals, &mut rng),
+                _ => subject.draw(s, model, &mut rng)?,
+            }
         }
         Ok(subject)
     }
@@ -278,6 +341,9 @@ pub struct Subject {
     pub peak_force_factor: Vec50,
     /// Factor on each muscle's drive amplitude.
     pub drive_factor: Vec50,
+    /// Drive amplitude of each muscle (MVC) drawn within an inferred drive's intervals, replacing the
+    /// scenario's (then `drive_factor` is 1).
+    pub drive_amplitude: Option<Vec50>,
     /// How unusual the draws are, per active source (empty when drawn for evaluation only).
     pub deviations: Vec<Deviation>,
     /// Whether the draws are described in `deviations` (formatting them costs more than evaluating a case).
@@ -320,6 +386,7 @@ impl Subject {
             moment_arm_factor: Vec50::repeat(1.0),
             peak_force_factor: Vec50::repeat(1.0),
             drive_factor: Vec50::repeat(1.0),
+            drive_amplitude: None,
             deviations: Vec::new(),
             describe: true,
         }
@@ -341,6 +408,32 @@ impl Subject {
             });
         }
         factors
+    }
+
+    /// The `drive` source for an inferred drive: every muscle's amplitude within its interval.
+    fn draw_within(&mut self, intervals: &DriveIntervals, rng: &mut Rng) {
+        let mut z = [0.0; N_MUSCLES];
+        for v in z.iter_mut() {
+            *v = rng.normal(0.0, 1.0);
+        }
+        let amplitude = Vec50::from_fn(|j, _| intervals.amplitude(j, z[j]));
+        if self.describe {
+            let (j, zj) = largest_muscle(&z);
+            self.deviations.push(Deviation {
+                source: Source::Drive,
+                z: zj.abs(),
+                typical_z: typical_largest_z(N_MUSCLES),
+                detail: format!(
+                    "{} drive {:.3} MVC (fitted {:.3}, interval {:.3}–{:.3})",
+                    crate::dof::MUSCLE_NAMES[j],
+                    amplitude[j],
+                    intervals.fitted[j],
+                    intervals.min[j],
+                    intervals.max[j]
+                ),
+            });
+        }
+        self.drive_amplitude = Some(amplitude);
     }
 
     fn draw(&mut self, source: Source, model: &Model, rng: &mut Rng) -> Result<()> {

@@ -32,6 +32,7 @@ fn population(subjects: usize, sources: Vec<Source>) -> Population {
         subjects,
         seed: 7,
         sources,
+        drive_intervals: None,
     }
 }
 
@@ -178,6 +179,7 @@ fn probability_of_benefit_and_95_percent_quantile_converge_within_monte_carlo_er
             subjects: n,
             seed: 2026,
             sources: Source::ALL.to_vec(),
+            drive_intervals: None,
         };
         let s = summarize(&problem, &pop, &on.evaluate(&pop, &Silent).unwrap()).unwrap();
         println!(
@@ -300,4 +302,81 @@ fn undescribed_subjects_have_the_same_draws() {
         );
         assert_eq!(a.patient, b.patient);
     }
+}
+
+/// The `drive` source on an inferred drive draws every muscle's amplitude within its interval, muscles fitted
+/// at zero included; each subject's outcome is the planner's own evaluation of the spec with that subject's
+/// drive, and a robust (expected) problem over the same population averages exactly those outcomes.
+#[test]
+fn an_inferred_drive_is_sampled_within_its_intervals() {
+    use tremorplan::plan::spec::{Aggregate, Drive};
+    let model = common::default_model();
+    let spec = spec("inferred-drive-botulinum.toml");
+    let problem = Problem::new(&spec, &model).unwrap();
+    let (x, scale) = designed(&problem);
+    let intervals = spec
+        .scenario
+        .drive
+        .intervals()
+        .expect("an inferred drive has intervals");
+    let pop = population(200, vec![Source::Drive]).with_drive_intervals(Some(intervals.clone()));
+    let (mut raised_from_zero, mut below_fit) = (0, 0);
+    for i in 0..pop.subjects {
+        let s = pop.subject(&model, i).unwrap();
+        let a = s.drive_amplitude.expect("drawn within the intervals");
+        assert_eq!(s.drive_factor, tremorplan::dof::Vec50::repeat(1.0));
+        for j in 0..50 {
+            assert!(
+                intervals.min[j] <= a[j] && a[j] <= intervals.max[j],
+                "subject {i} muscle {j}: {}",
+                a[j]
+            );
+            raised_from_zero += usize::from(intervals.fitted[j] == 0.0 && a[j] > 0.0);
+            below_fit += usize::from(a[j] < intervals.fitted[j]);
+        }
+    }
+    println!("amplitudes raised from a fitted 0: {raised_from_zero}; below the fit: {below_fit}");
+    assert!(raised_from_zero > 100 && below_fit > 100);
+
+    let cost: f64 = problem.vars.iter().zip(&x).map(|(v, x)| v.cost * x).sum();
+    let on = PlanOnPopulation::new(&problem, &x, &scale).unwrap();
+    let mut outcomes = Vec::new();
+    for i in 0..20 {
+        let s = pop.subject(&model, i).unwrap();
+        let mut own = spec.clone();
+        if let Drive::Inferred { amplitude, .. } = &mut own.scenario.drive {
+            *amplitude = s.drive_amplitude.unwrap();
+        }
+        let p = Problem::new(&own, &model).unwrap();
+        let before = p
+            .evaluate(&vec![0.0; x.len()], &Problem::no_reduction())
+            .unwrap()
+            .objective;
+        let after = p.evaluate(&x, &scale).unwrap().objective - cost;
+        let o = on.subject(&pop, i).unwrap();
+        assert!(
+            (o.before / before - 1.0).abs() < 1e-10,
+            "subject {i}: {} vs {before}",
+            o.before
+        );
+        assert!(
+            (o.after / after - 1.0).abs() < 1e-10,
+            "subject {i}: {} vs {after}",
+            o.after
+        );
+        outcomes.push(o);
+    }
+
+    let mut robust = spec.clone();
+    robust.objective.aggregate = Aggregate::Expected;
+    robust.population = Some(Population {
+        subjects: 20,
+        ..pop.clone()
+    });
+    let rp = Problem::new(&robust, &model).unwrap();
+    assert!(rp.is_population());
+    let expected = rp.evaluate(&x, &scale).unwrap().objective - cost;
+    let mean = outcomes.iter().map(|o| o.after).sum::<f64>() / outcomes.len() as f64;
+    println!("robust expected objective {expected} vs mean of the subjects' {mean}");
+    assert!((expected / mean - 1.0).abs() < 1e-10);
 }

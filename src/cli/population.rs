@@ -184,6 +184,7 @@ pub fn run(args: PopulationArgs, console: &mut Console) -> Result<Outcome> {
         subjects: args.subjects,
         seed: args.seed,
         sources: Source::parse_list(&args.sources)?,
+        drive_intervals: None,
     };
     let is_json = args.plan.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let (spec_path, plan_json) = if is_json {
@@ -198,6 +199,8 @@ pub fn run(args: PopulationArgs, console: &mut Console) -> Result<Outcome> {
         (args.plan.clone(), None)
     };
     let spec = Spec::load(&spec_path)?;
+    // An inferred drive: the `drive` source draws within its intervals.
+    let population = population.with_drive_intervals(spec.scenario.drive.intervals());
     if let Some((_, sha)) = &plan_json {
         if sha256_hex(spec.text.as_bytes()) != *sha {
             return Err(Error::Invalid {

@@ -137,7 +137,7 @@ struct Amplitudes {
 }
 
 fn amplitudes(problem: &Problem, x: &[f64], scale: &Vec50) -> Result<Amplitudes> {
-    let drive = &problem.spec.scenario.drive;
+    let drive = problem.drive();
     let hand = problem.spec.objective.output == Output::Hand;
     let mut out = Amplitudes {
         dofs: Vec::with_capacity(problem.cases.len()),

@@ -64,7 +64,11 @@ enum RowWeights {
 
 impl RowWeights {
     fn new(drive: &Drive, scale: &Vec50) -> RowWeights {
-        let a = drive.amplitude();
+        RowWeights::with_amplitude(drive, drive.amplitude(), scale)
+    }
+
+    /// The weights of `drive`'s model with amplitudes `a` (a subject's own) instead of its own.
+    fn with_amplitude(drive: &Drive, a: &Vec50, scale: &Vec50) -> RowWeights {
         match drive {
             // Independent random phases (an inferred drive keeps that assumption).
             Drive::Uniform { .. } | Drive::Inferred { .. } => {
@@ -119,6 +123,8 @@ pub struct PlanOnPopulation<'a> {
     problem: &'a Problem<'a>,
     /// The drive's row weights with no reduction and with the plan's.
     weights: [RowWeights; 2],
+    /// The plan's drive scale factors.
+    scale: Vec50,
     /// ΔZ(ω, x) of the devices per case (None without impedance devices).
     added: Vec<Option<crate::dof::CMat7>>,
     /// Distinct postures of the scenario, with their cases.
@@ -171,6 +177,7 @@ impl<'a> PlanOnPopulation<'a> {
                 RowWeights::new(drive, &Vec50::repeat(1.0)),
                 RowWeights::new(drive, scale),
             ],
+            scale: *scale,
             added,
             postures,
         })
@@ -194,7 +201,16 @@ impl<'a> PlanOnPopulation<'a> {
         let mut worst = (0.0f64, 0.0f64);
         // Rows for drives with phases (a random-phase drive needs none: its powers are quadratic forms).
         let mut buf = Vec::new();
-        let mut basis = matches!(self.weights[0], RowWeights::Power(_)).then(|| TorqueBasis::new(&Mat7x50::zeros()));
+        // A subject with its own drive amplitudes (drawn within an inferred drive's intervals) has its own weights.
+        let own_weights = subject.drive_amplitude.as_ref().map(|a| {
+            let drive = &self.problem.spec.scenario.drive;
+            [
+                RowWeights::with_amplitude(drive, a, &Vec50::repeat(1.0)),
+                RowWeights::with_amplitude(drive, a, &self.scale),
+            ]
+        });
+        let weights = own_weights.as_ref().unwrap_or(&self.weights);
+        let mut basis = matches!(weights[0], RowWeights::Power(_)).then(|| TorqueBasis::new(&Mat7x50::zeros()));
         for (p, cases) in &self.postures {
             let posture = &model.postures[*p];
             let limb = subject.limb(model, posture, chain.as_ref());
@@ -236,7 +252,7 @@ impl<'a> PlanOnPopulation<'a> {
                 let w = omega(case.frequency_hz);
                 let force = subject.force(model, w);
                 // Random phases: one torque spectral matrix per drive (shared when the plan reduces none).
-                let covariances = match (&self.weights, &basis) {
+                let covariances = match (weights, &basis) {
                     ([RowWeights::Power(a), RowWeights::Power(b)], Some(basis)) => {
                         let before = basis.covariance(&force, a);
                         let after = if a == b { before } else { basis.covariance(&force, b) };
@@ -259,7 +275,7 @@ impl<'a> PlanOnPopulation<'a> {
                             kernel
                                 .projected_into(w, &force, extra, projection, &mut buf)
                                 .map_err(singular)?;
-                            self.weights[usize::from(after)].powers(&buf[..n * N_MUSCLES], n)
+                            weights[usize::from(after)].powers(&buf[..n * N_MUSCLES], n)
                         }
                     };
                     let power = |o: usize| powers[o];
@@ -508,7 +524,7 @@ pub fn summarize(problem: &Problem, population: &Population, outcomes: &[Subject
         sources: population
             .sources
             .iter()
-            .map(|&s| (s, s.describe(), s.assumed()))
+            .map(|&s| (s, population.describe(s), s.assumed()))
             .collect(),
         threshold,
         benefit,
@@ -569,6 +585,7 @@ pub fn held_out(design: &Population) -> Population {
         subjects: design.subjects.max(1000),
         seed: design.seed.wrapping_add(1),
         sources: design.sources.clone(),
+        drive_intervals: design.drive_intervals.clone(),
     }
 }
 

@@ -107,8 +107,11 @@ pub struct Problem<'a> {
     aggregate: Aggregate,
     /// √(output weights).
     sqrt_w: Vec<f64>,
-    /// Force response C h(ω) per case.
+    /// Force response C h(ω) per case (times the subject's own drive amplitudes when `drive` is the unit drive).
     force: Vec<crate::dof::CVec50>,
+    /// The drive the residuals use: the scenario's, or its unit-amplitude copy when every subject carries its
+    /// own amplitudes (drawn within an inferred drive's intervals) in its force responses.
+    drive: super::spec::Drive,
 }
 
 /// The exact value of the objective at a design, with the per-term amplitudes.
@@ -132,6 +135,12 @@ impl<'a> Problem<'a> {
     /// heatmaps and population evaluation use).
     pub fn nominal(spec: &'a Spec, model: &'a Model) -> Result<Problem<'a>> {
         Problem::build(spec, model, false)
+    }
+
+    /// The drive the residuals use (see [`Problem::evaluate`]): the scenario's, or its unit-amplitude copy when
+    /// every subject of a population problem carries its own amplitudes in its force responses.
+    pub fn drive(&self) -> &super::spec::Drive {
+        &self.drive
     }
 
     /// Whether the cases are a population's.
@@ -197,7 +206,7 @@ impl<'a> Problem<'a> {
         } else {
             1.0
         };
-        let (cases, limbs, force) = subject_cases(spec, model, &posture_idx, &pw, population, per_subject)?;
+        let (cases, limbs, force, own_drives) = subject_cases(spec, model, &posture_idx, &pw, population, per_subject)?;
         let (vars, devices) = compile_devices(spec, model, &posture_idx)?;
         let problem = Problem {
             model,
@@ -214,6 +223,11 @@ impl<'a> Problem<'a> {
             },
             sqrt_w: spec.objective.weights.iter().map(|w| w.sqrt()).collect(),
             force,
+            drive: if own_drives {
+                spec.scenario.drive.unit()
+            } else {
+                spec.scenario.drive.clone()
+            },
         };
         problem.check_tremor()?;
         Ok(problem)
@@ -355,7 +369,7 @@ impl<'a> Problem<'a> {
 
     /// Φ at impedance magnitudes `x` and drive scale factors `scale` (1 − r_j), plus device costs.
     pub fn evaluate(&self, x: &[f64], scale: &Vec50) -> Result<Evaluation> {
-        let drive = &self.spec.scenario.drive;
+        let drive = &self.drive;
         let per_case: Vec<Result<Vec<(f64, f64)>>> = (0..self.cases.len())
             .into_par_iter()
             .map(|c| {
@@ -389,7 +403,7 @@ impl<'a> Problem<'a> {
     /// Residual terms at (x, scale) with Jacobians with respect to the impedance variables and, for each muscle
     /// in `drive_muscles`, to its reduction r_j (∂/∂r_j = −∂/∂s_j). Variables are ordered impedance first.
     pub fn linearize(&self, x: &[f64], scale: &Vec50, drive_muscles: &[usize]) -> Result<Vec<Term>> {
-        let drive = &self.spec.scenario.drive;
+        let drive = &self.drive;
         let blocks: Vec<Result<Vec<Term>>> = (0..self.cases.len())
             .into_par_iter()
             .map(|c| {
@@ -484,10 +498,11 @@ impl<'a> Problem<'a> {
     }
 }
 
-type Cases = (Vec<Case>, Vec<CaseLimb>, Vec<crate::dof::CVec50>);
+type Cases = (Vec<Case>, Vec<CaseLimb>, Vec<crate::dof::CVec50>, bool);
 
-/// Every subject's (or the nominal model's) cases, limbs and force responses; case weights are the
-/// normalized posture weights divided by `per_subject`.
+/// Every subject's (or the nominal model's) cases, limbs and force responses, and whether the subjects carry
+/// their own drive amplitudes in them; case weights are the normalized posture weights divided by
+/// `per_subject`.
 fn subject_cases(
     spec: &Spec,
     model: &Model,
@@ -500,6 +515,7 @@ fn subject_cases(
     let total: f64 = posture_weights.iter().sum::<f64>() * freqs.len() as f64;
     let hand_output = spec.objective.output == Output::Hand;
     let (mut cases, mut limbs, mut force) = (Vec::new(), Vec::new(), Vec::new());
+    let mut own_drives = false;
     for s in 0..population.map_or(1, |p| p.subjects) {
         let subject = match population {
             Some(p) => p.subject_undescribed(model, s)?,
@@ -524,11 +540,18 @@ fn subject_cases(
                     limb: limbs.len() - 1,
                     subject: s,
                 });
-                force.push(subject.force(model, omega(f)));
+                let f_s = subject.force(model, omega(f));
+                // A subject's own amplitudes (within an inferred drive's intervals) ride on its force response;
+                // the residuals then use the unit drive (the flag is the same for every subject).
+                force.push(match &subject.drive_amplitude {
+                    Some(a) => f_s.component_mul(&a.map(|v| Complex64::new(v, 0.0))),
+                    None => f_s,
+                });
+                own_drives = subject.drive_amplitude.is_some();
             }
         }
     }
-    Ok((cases, limbs, force))
+    Ok((cases, limbs, force, own_drives))
 }
 
 /// The scenario's postures as indices into `model.postures` (all when none are listed).

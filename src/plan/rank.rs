@@ -67,7 +67,7 @@ pub enum RankBy {
 /// assert_eq!(rows[0].muscle, "FCU");
 /// ```
 pub fn rank(problem: &Problem, by: RankBy) -> Result<Vec<RankRow>> {
-    let drive = &problem.spec.scenario.drive;
+    let drive = problem.drive();
     let weights = &problem.spec.objective.weights;
     let names = problem.spec.objective.output.names();
     let zero = vec![0.0; problem.n_impedance()];

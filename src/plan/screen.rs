@@ -112,7 +112,7 @@ fn rows_of(problem: &Problem, c: usize, g: &crate::dof::CMat7x50) -> Vec<Vec<num
 type Baseline = Vec<(Vec<f64>, Vec<Vec<f64>>)>;
 
 fn baseline(problem: &Problem, zero: &[f64], outs: &[(Stage, usize, &'static str)]) -> Result<Baseline> {
-    let drive = &problem.spec.scenario.drive;
+    let drive = problem.drive();
     let scale = Problem::no_reduction();
     let n = problem.n_impedance();
     let mut base = Vec::new();
@@ -154,7 +154,7 @@ fn screen_device(
     base: &Baseline,
     postures: &[usize],
 ) -> Result<Vec<ScreenRow>> {
-    let drive = &problem.spec.scenario.drive;
+    let drive = problem.drive();
     let scale = Problem::no_reduction();
     let opts = problem.spec.flags;
     let mut rows = Vec::new();

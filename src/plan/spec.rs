@@ -184,6 +184,36 @@ impl Drive {
         }
     }
 
+    /// An inferred drive's intervals, for a population's `drive` source to draw within (None for other drives).
+    pub fn intervals(&self) -> Option<crate::population::DriveIntervals> {
+        match self {
+            Drive::Inferred {
+                amplitude,
+                amplitude_min,
+                amplitude_max,
+                ..
+            } => Some(crate::population::DriveIntervals {
+                fitted: *amplitude,
+                min: *amplitude_min,
+                max: *amplitude_max,
+            }),
+            _ => None,
+        }
+    }
+
+    /// The same drive with every amplitude 1 MVC: a population problem carries each subject's amplitudes in
+    /// its cases' force responses instead (they differ between subjects).
+    pub fn unit(&self) -> Drive {
+        let mut d = self.clone();
+        match &mut d {
+            Drive::Uniform { amplitude }
+            | Drive::WorstCase { amplitude }
+            | Drive::Measured { amplitude, .. }
+            | Drive::Inferred { amplitude, .. } => *amplitude = Vec50::repeat(1.0),
+        }
+        d
+    }
+
     /// The drive of an inferred drive file (see [`crate::inference::drive_file`]).
     pub fn inferred(d: crate::inference::InferredDrive) -> Drive {
         Drive::Inferred {
@@ -652,7 +682,8 @@ impl Spec {
             raw.population.as_ref(),
             raw.objective.as_ref(),
             objective.aggregate,
-        )?;
+        )?
+        .map(|p| p.with_drive_intervals(scenario.drive.intervals()));
         let devices = parse_devices(&ctx, &raw.device)?;
         let budget = parse_budget(&ctx, raw.budget.as_ref().map(|b| b.get_ref()), &devices)?;
         let flags = parse_flags(&ctx, raw.flags.as_ref().map(|f| f.get_ref()))?;
@@ -993,6 +1024,7 @@ fn parse_population(
         subjects,
         seed,
         sources,
+        drive_intervals: None,
     }))
 }
 

@@ -19,7 +19,9 @@
 //! spectral shape in recording r, normalized to `Σ_m s_r(f_m) Δf = 1` over the band's bins. The shape is
 //! estimated from the data: first as `tr Ŝ(f) / Σ_ij |g_ij(f)|²` (the measured peak, with the model's gain
 //! divided out), then by alternating a per-bin least-squares update of `s_r` with the fit of P
-//! ([`InferenceSettings::iterations`] rounds).
+//! ([`InferenceSettings::iterations`] rounds), then by joint Gauss–Newton steps in (P, n, s) until the fit is
+//! the optimum of its own linearization (alternation alone converges slowly on this bilinear model: after 4
+//! rounds the joint optimum was often more than the intervals' threshold lower in χ²).
 //!
 //! **Sensor noise.** `n_i ≥ 0` is a white noise floor (rad²/Hz) per DOF and recording on the diagonal only:
 //! independent sensors add no cross-spectrum. Without it the fit would explain the sensor's noise with
@@ -157,8 +159,8 @@ pub struct InferenceSettings {
     /// Muscles whose whitened design columns have at least this cosine are one identifiability group
     /// (default 0.98).
     pub group_cosine: f64,
-    /// Rounds of shape and weight updates (default 4: the fit changes by far less than its interval after
-    /// three).
+    /// Alternating rounds of shape and weight updates before the joint Gauss–Newton steps (default 4: a
+    /// start; the joint steps then converge in a few more).
     pub iterations: usize,
 }
 

@@ -33,12 +33,30 @@ pub(crate) struct Profiled {
     pub eq: DMatrix<f64>,
     /// The least-squares solution (scaled).
     pub x: Vec<f64>,
+    /// The shape variables after the bounded ones: (observation, bin, column norm), so that a scaled value
+    /// v is the change `v / norm` of that bin's shape (1/Hz).
+    pub shape_vars: Vec<(usize, usize, f64)>,
 }
 
 impl Profiled {
     /// χ² at scaled x.
     pub fn chi2(&self, x: &[f64]) -> f64 {
         (&self.r * DVector::from_column_slice(x) - &self.y).norm_squared() + self.perp2
+    }
+
+    /// The shapes after the least-squares solution's changes (clamped at 0 and normalized again: the
+    /// solution's shape is a density of unit mass up to the solver's tolerance).
+    pub fn moved_shapes(&self, observations: &[Observation], shapes: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let nb = self.hi.len() - self.shape_vars.len();
+        let mut out = shapes.to_vec();
+        for (k, &(obs, bin, n)) in self.shape_vars.iter().enumerate() {
+            out[obs][bin] = (shapes[obs][bin] + self.x[nb + k] / n).max(0.0);
+        }
+        out.into_iter()
+            .zip(shapes)
+            .zip(observations)
+            .map(|((s, old), o)| super::design::normalized(s, o.resolution_hz).unwrap_or_else(|| old.clone()))
+            .collect()
     }
 }
 
@@ -93,8 +111,10 @@ pub(crate) fn profile(
     let mut eq = DMatrix::zeros(recordings.len(), nb + ns);
     let mut lo = vec![0.0; nb + ns];
     let mut upper = hi.to_vec();
+    let mut shape_vars = Vec::with_capacity(ns);
     for (k, (obs, bin, col)) in shape.iter().enumerate() {
         let n = col.norm();
+        shape_vars.push((*obs, *bin, n));
         a.column_mut(nb + k).copy_from(&(col / n));
         let e = recordings.iter().position(|o| o == obs).expect("listed");
         eq[(e, nb + k)] = 1.0 / n;
@@ -120,5 +140,6 @@ pub(crate) fn profile(
         hi: upper,
         eq,
         x,
+        shape_vars,
     })
 }

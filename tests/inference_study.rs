@@ -22,6 +22,8 @@ struct Tally {
     covered: usize,
     patients: usize,
     top_planted: usize,
+    top_muscle_planted: usize,
+    top_unit_sizes: Vec<usize>,
     widths_planted: Vec<f64>,
     widths_all: Vec<f64>,
     unplanted_zero_covered: usize,
@@ -88,15 +90,21 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, dofs: &[Dof]) -> Tally {
                 t.unplanted_zero_covered += (m.min_mvc < 1e-3) as usize;
             }
         }
-        if fit.largest_contributor().is_some_and(|j| truth[j] > 0.0) {
+        // The largest contributor as the recordings can name it: a muscle, or a group of muscles they cannot
+        // tell apart (see Inference::largest_contributing_unit); the unit's size is reported with the rate.
+        let unit = fit.largest_contributing_unit().unwrap_or_default();
+        t.top_unit_sizes.push(unit.len());
+        if unit.iter().any(|&j| truth[j] > 0.0) {
             t.top_planted += 1;
         } else {
             println!(
-                "seed {seed}: largest contributor {:?} not planted ({:?})",
+                "seed {seed}: largest contributor {:?} not planted (largest single muscle {:?}; planted {:?})",
+                unit.iter().map(|&j| &fit.muscles[j].muscle).collect::<Vec<_>>(),
                 fit.largest_contributor().map(|j| &fit.muscles[j].muscle),
                 patient.active
             );
         }
+        t.top_muscle_planted += fit.largest_contributor().is_some_and(|j| truth[j] > 0.0) as usize;
     }
     t
 }
@@ -106,6 +114,7 @@ fn report(label: &str, t: &mut Tally) -> (f64, f64) {
     let top = t.top_planted as f64 / t.patients as f64;
     println!(
         "{label}: {} patients, {} planted muscles: coverage {:.1} % ({}/{}), largest contributor planted {:.1} % ({}/{}), \
+         (a single muscle in {}, a group of at most {} muscles otherwise; the largest single muscle planted in {}/{}), \
          median interval width {:.4} MVC (planted) / {:.4} MVC (all muscles); unplanted muscles whose interval reaches 0 (< 0.001 MVC): {:.1} %",
         t.patients,
         t.planted,
@@ -114,6 +123,10 @@ fn report(label: &str, t: &mut Tally) -> (f64, f64) {
         t.planted,
         100.0 * top,
         t.top_planted,
+        t.patients,
+        t.top_unit_sizes.iter().filter(|&&n| n == 1).count(),
+        t.top_unit_sizes.iter().max().copied().unwrap_or(0),
+        t.top_muscle_planted,
         t.patients,
         median(&mut t.widths_planted),
         median(&mut t.widths_all),

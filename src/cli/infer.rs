@@ -200,8 +200,14 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
     let dir = folder.target().display().to_string();
     folder.commit()?;
     let top = inference
-        .largest_contributor()
-        .map(|j| format!("; largest contributor {}", inference.muscles[j].muscle))
+        .largest_contributing_unit()
+        .map(|set| {
+            let names: Vec<&str> = set.iter().map(|&j| inference.muscles[j].muscle.as_str()).collect();
+            match names.as_slice() {
+                [one] => format!("; largest contributor {one}"),
+                many => format!("; largest contributor {} (not separable)", many.join("/")),
+            }
+        })
         .unwrap_or_default();
     console.note(&format!(
         "wrote drive.csv, fit.json, fit.md, spectra.csv, spectra.svg to {dir} (reduced χ² {:.2}{top})",

@@ -117,11 +117,30 @@ pub struct Inference {
 }
 
 impl Inference {
-    /// The muscle with the largest share of the fitted power, if any muscle has power.
+    /// The muscle with the largest share of the fitted power, if any muscle has power (see
+    /// [`Inference::largest_contributing_unit`] for what the recordings can actually name).
     pub fn largest_contributor(&self) -> Option<usize> {
         (0..N_MUSCLES)
             .filter(|&j| self.muscles[j].power_share > 0.0)
             .max_by(|&a, &b| self.muscles[a].power_share.total_cmp(&self.muscles[b].power_share))
+    }
+
+    /// The largest contributor as the recordings can name it: among the identifiability groups (muscles whose
+    /// whitened columns the recordings cannot tell apart, antagonist pairs with mirrored columns included)
+    /// and the muscles in no group, the one with the largest combined share of the fitted power; its muscles
+    /// in model order. Which member of a group carries the group's power is the prior's choice, not the
+    /// data's, so naming one member would report the prior.
+    pub fn largest_contributing_unit(&self) -> Option<Vec<usize>> {
+        let share = |set: &[usize]| set.iter().map(|&j| self.muscles[j].power_share).sum::<f64>();
+        let singles = (0..N_MUSCLES)
+            .filter(|&j| self.muscles[j].group.is_none())
+            .map(|j| vec![j]);
+        self.groups
+            .iter()
+            .map(|g| g.indices.clone())
+            .chain(singles)
+            .filter(|set| share(set) > 0.0)
+            .max_by(|a, b| share(a).total_cmp(&share(b)))
     }
 
     /// The amplitudes (MVC) in model order.

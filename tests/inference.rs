@@ -244,6 +244,11 @@ fn an_opensim_motion_file_through_infer() {
     assert!(drive.amplitude_min[j] <= 0.07 && 0.07 <= drive.amplitude_max[j]);
     let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
     assert!(md.contains("Operating posture: mean of"), "{md}");
+    // Where it reports coherence, it says that sample coherence is biased upward at low coherence.
+    assert!(
+        md.contains("Band coherence, measured against fitted") && md.contains("biased upward"),
+        "{md}"
+    );
     for f in ["fit.json", "spectra.csv", "spectra.svg"] {
         assert!(out.join(f).is_file(), "{f}");
     }

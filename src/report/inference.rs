@@ -388,6 +388,13 @@ fn recording_section(md: &mut String, k: usize, fit: &RecordingFit) {
         for c in &fit.coherence {
             writeln!(md, "| {}–{} | {:.3} | {:.3} |", c.a, c.b, c.measured, c.fitted).unwrap();
         }
+        writeln!(
+            md,
+            "\nMeasured coherence is a sample coherence over a finite number of Welch segments: it is biased \
+             upward where the true coherence is low (for K independent segments its expectation at zero true \
+             coherence is 1/K; Carter, Knapp & Nuttall 1973), so a small measured value is an upper estimate."
+        )
+        .unwrap();
         writeln!(md).unwrap();
     }
 }

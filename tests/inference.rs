@@ -37,7 +37,10 @@ fn observation(model: &Model, patient: &SyntheticPatient, p: usize, index: u64) 
 /// The conjugation convention of the measured cross-spectrum must be the model's (`S_ik = E[X_i conj X_k]`
 /// against `S = Σ p g gᴴ`): the same recording with every cross-spectrum conjugated fits far worse. Three
 /// muscles that move several DOF with different phases; the right convention has a reduced χ² near 1, the
-/// wrong one more than three times it, and its intervals miss more of the planted amplitudes.
+/// wrong one a reduced χ² above it by more than ten standard deviations of a reduced χ² of its ν degrees of
+/// freedom (√(2/ν)), and its intervals miss more of the planted amplitudes. (With the fit's joint steps the
+/// wrong convention's best fit is about twice the right one's reduced χ², no longer three times: the
+/// alternating rounds alone had stopped short of its optimum.)
 #[test]
 fn the_wrong_conjugation_degrades_the_fit() {
     let model = common::default_model();
@@ -66,9 +69,10 @@ fn the_wrong_conjugation_degrades_the_fit() {
         covered(&b)
     );
     assert!(a.reduced_chi2 < 1.5, "{}", a.reduced_chi2);
+    let sd = (2.0 / b.degrees_of_freedom as f64).sqrt();
     assert!(
-        b.reduced_chi2 > 3.0 * a.reduced_chi2,
-        "{} vs {}",
+        b.reduced_chi2 > a.reduced_chi2 + 10.0 * sd,
+        "{} vs {} (sd {sd})",
         b.reduced_chi2,
         a.reduced_chi2
     );

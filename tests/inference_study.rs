@@ -145,23 +145,26 @@ fn patients() -> u64 {
 }
 
 /// All seven DOF recorded, the operating posture each recording's mean angles. Bounds: what the study measures
-/// (see the README's numbers for the full 200 patients) less a margin for the smaller default sample.
+/// (see the README's numbers for the full 200 patients: coverage 98.3 %, largest contributor 99.5 %) less a
+/// margin of about three binomial standard deviations for the default 40 patients (about 120 planted muscles:
+/// 3.6 points; 40 patients: 7.5 points).
 #[test]
 fn synthetic_patients_seven_dof() {
     let model = Model::embedded_default().unwrap();
     let all: Vec<Dof> = (0..7).map(Dof::from_index).collect();
     let mut t = run(&model, 0..patients(), &all);
     let (coverage, top) = report("7 DOF", &mut t);
-    assert!(coverage >= 0.90, "coverage {coverage}");
+    assert!(coverage >= 0.94, "coverage {coverage}");
     assert!(top >= 0.90, "largest contributor planted {top}");
 }
 
 /// Only FPS, WFE and WRUD recorded (a hand-and-forearm sensor), at the posture the patient was asked to hold.
+/// Bounds as for seven DOF (the study: coverage 98.2 %, largest contributor 97.5 %).
 #[test]
 fn synthetic_patients_forearm_and_wrist_only() {
     let model = Model::embedded_default().unwrap();
     let mut t = run(&model, 0..patients(), &[Dof::Fps, Dof::Wfe, Dof::Wrud]);
     let (coverage, top) = report("FPS, WFE, WRUD", &mut t);
-    assert!(coverage >= 0.90, "coverage {coverage}");
-    assert!(top >= 0.8, "largest contributor planted {top}");
+    assert!(coverage >= 0.94, "coverage {coverage}");
+    assert!(top >= 0.90, "largest contributor planted {top}");
 }

@@ -12,6 +12,8 @@
 //! For independent random-phase drives only each output's power is needed, not G: with the torque spectral
 //! matrix Σ_τ = M diag(w |f|²) Mᵀ ([`TorqueBasis`]), the power of an output row p is the quadratic form
 //! p Z⁻¹ Σ_τ Z⁻ᴴ pᵀ ([`TransferKernel::projected_powers_into`]), which skips the product with the 50 columns.
+//! Before and after a device whose ΔZ touches at most three DOF, one inversion serves both: (Z + ΔZ)⁻¹ is a
+//! Woodbury update of Z⁻¹ on those DOF ([`TransferKernel::projected_powers_pair_into`]).
 //!
 //! No allocation happens per frequency. [`crate::propagation::PostureResponse::compute`] (nalgebra's LU and
 //! complex products) is the exact reference: tests check the kernel against it to 1e-10 relative.
@@ -297,7 +299,7 @@ impl TransferKernel {
             out.len()
         );
         let inv = self.invert(&self.impedance(omega, extra), omega)?;
-        let (wr, wi) = project(&inv, projection);
+        let (wr, wi) = project::<MAX_PROJECTED>(&inv, projection);
         for j in 0..N_MUSCLES {
             let m = &self.moment_arms[j];
             let (mut yr, mut yi) = ([0.0; MAX_PROJECTED], [0.0; MAX_PROJECTED]);
@@ -341,24 +343,69 @@ impl TransferKernel {
             out.len()
         );
         let inv = self.invert(&self.impedance(omega, extra), omega)?;
-        let (wr, wi) = project(&inv, projection);
-        // u = p Z⁻¹ = a + ib per row; Σ_τ real symmetric, so u Σ_τ uᴴ = a Σ_τ aᵀ + b Σ_τ bᵀ. V = Σ_τ Wᵀ per
-        // lane, then one dot product per lane.
-        let mut power = [0.0; MAX_PROJECTED];
-        for l in 0..N_DOF {
-            let (mut vr, mut vi) = ([0.0; MAX_PROJECTED], [0.0; MAX_PROJECTED]);
-            for k in 0..N_DOF {
-                let s = torque_covariance[(k, l)];
-                for o in 0..MAX_PROJECTED {
-                    vr[o] += s * wr[k][o];
-                    vi[o] += s * wi[k][o];
-                }
-            }
-            for o in 0..MAX_PROJECTED {
-                power[o] += vr[o] * wr[l][o] + vi[o] * wi[l][o];
+        // As few lanes as the rows need (7 DOF: 8; 7 DOF and 3 hand axes: 12): the two lane loops are most of
+        // the work after the inversion.
+        match n {
+            0..=8 => quadratic_forms::<8>(&inv, torque_covariance, projection, out),
+            9..=12 => quadratic_forms::<12>(&inv, torque_covariance, projection, out),
+            _ => quadratic_forms::<MAX_PROJECTED>(&inv, torque_covariance, projection, out),
+        }
+        Ok(())
+    }
+
+    dispatched! {
+        /// [`TransferKernel::projected_powers_into`] without and with a device's ΔZ (`extra`), from one
+        /// inversion when ΔZ touches at most three DOF (a brace, an absorber, a cuff on one segment): then
+        /// (Z + ΔZ)⁻¹ follows from Z⁻¹ by the Woodbury identity on those DOF, (Z + E A Eᵀ)⁻¹ = Z⁻¹ − Z⁻¹ E
+        /// (I + A Eᵀ Z⁻¹ E)⁻¹ A Eᵀ Z⁻¹, a rank-r update of P Z⁻¹; otherwise both are inverted. Equal to two
+        /// calls to 1e-10 relative (tested).
+        /// `torque_covariances` and `out` are (before, after).
+        pub fn projected_powers_pair_into(&self, omega: f64, torque_covariances: [&Mat7; 2], extra: &CMat7, projection: &[[f64; N_DOF]], out: [&mut [f64]; 2]) -> Result<()> = projected_powers_pair_impl
+    }
+
+    #[inline(always)]
+    fn projected_powers_pair_impl(
+        &self,
+        omega: f64,
+        torque_covariances: [&Mat7; 2],
+        extra: &CMat7,
+        projection: &[[f64; N_DOF]],
+        out: [&mut [f64]; 2],
+    ) -> Result<()> {
+        let ([sigma_before, sigma_after], [before, after]) = (torque_covariances, out);
+        let n = projection.len();
+        assert!(
+            n <= MAX_PROJECTED && before.len() >= n && after.len() >= n,
+            "projection of {n} rows"
+        );
+        let mut support = [0usize; N_DOF];
+        let mut r = 0;
+        for k in 0..N_DOF {
+            if (0..N_DOF)
+                .any(|l| extra[(k, l)] != Complex64::new(0.0, 0.0) || extra[(l, k)] != Complex64::new(0.0, 0.0))
+            {
+                support[r] = k;
+                r += 1;
             }
         }
-        out[..n].copy_from_slice(&power[..n]);
+        let inv = self.invert(&self.impedance(omega, None), omega)?;
+        let rank_update = if r <= 3 {
+            woodbury(&inv, extra, &support[..r])
+        } else {
+            None
+        };
+        let Some(update) = rank_update else {
+            quadratic_forms::<MAX_PROJECTED>(&inv, sigma_before, projection, before);
+            let inv_after = self.invert(&self.impedance(omega, Some(extra)), omega)?;
+            quadratic_forms::<MAX_PROJECTED>(&inv_after, sigma_after, projection, after);
+            return Ok(());
+        };
+        let update = (&update, &support[..r]);
+        match n {
+            0..=8 => updated_forms::<8>(&inv, update, [sigma_before, sigma_after], projection, [before, after]),
+            9..=12 => updated_forms::<12>(&inv, update, [sigma_before, sigma_after], projection, [before, after]),
+            _ => updated_forms::<MAX_PROJECTED>(&inv, update, [sigma_before, sigma_after], projection, [before, after]),
+        }
         Ok(())
     }
 
@@ -544,18 +591,18 @@ impl TorqueBasis {
 }
 
 /// W = P Z⁻¹ (real and imaginary parts), stored `w[k][o]` for column k of Z⁻¹ and row o of P, accumulated
-/// over r with the rows as 16 lanes (vectorizes; unused lanes stay 0).
+/// over r with the rows as L lanes (vectorizes; unused lanes stay 0; at most L rows).
 #[inline(always)]
-fn project(inv: &Split7, projection: &[[f64; N_DOF]]) -> (Lanes, Lanes) {
-    let (mut wr, mut wi) = ([[0.0; MAX_PROJECTED]; N_DOF], [[0.0; MAX_PROJECTED]; N_DOF]);
+fn project<const L: usize>(inv: &Split7, projection: &[[f64; N_DOF]]) -> (Lanes<L>, Lanes<L>) {
+    let (mut wr, mut wi) = ([[0.0; L]; N_DOF], [[0.0; L]; N_DOF]);
     for r in 0..N_DOF {
-        let mut pr = [0.0; MAX_PROJECTED];
+        let mut pr = [0.0; L];
         for (o, p) in projection.iter().enumerate() {
             pr[o] = p[r];
         }
         for k in 0..N_DOF {
             let (a, b) = (inv.re[k][r], inv.im[k][r]);
-            for o in 0..MAX_PROJECTED {
+            for o in 0..L {
                 wr[k][o] += pr[o] * a;
                 wi[k][o] += pr[o] * b;
             }
@@ -564,8 +611,123 @@ fn project(inv: &Split7, projection: &[[f64; N_DOF]]) -> (Lanes, Lanes) {
     (wr, wi)
 }
 
+/// R = (I + A C_SS)⁻¹ A C[S, :] of the Woodbury update (rows s of `re`/`im`, r ≤ 3 of them) for C = Z⁻¹
+/// (`inv`), A = ΔZ on the support S; None when I + A C_SS is numerically singular (the caller inverts Z + ΔZ
+/// itself, and reports it if that is singular too).
+fn woodbury(inv: &Split7, extra: &CMat7, support: &[usize]) -> Option<Split7> {
+    let r = support.len();
+    let c = |row: usize, col: usize| Complex64::new(inv.re[col][row], inv.im[col][row]);
+    // B = I + A C_SS and the right-hand side A C[S, :], as an augmented r × (r + 7) system.
+    let mut m = [[Complex64::new(0.0, 0.0); 3 + N_DOF]; 3];
+    for i in 0..r {
+        for j in 0..r {
+            let mut v = Complex64::new(f64::from(u8::from(i == j)), 0.0);
+            for t in 0..r {
+                v += extra[(support[i], support[t])] * c(support[t], support[j]);
+            }
+            m[i][j] = v;
+        }
+        for k in 0..N_DOF {
+            let mut v = Complex64::new(0.0, 0.0);
+            for t in 0..r {
+                v += extra[(support[i], support[t])] * c(support[t], k);
+            }
+            m[i][3 + k] = v;
+        }
+    }
+    let scale = (0..r)
+        .flat_map(|i| (0..r).map(move |j| (i, j)))
+        .map(|(i, j)| m[i][j].norm())
+        .fold(0.0, f64::max);
+    // Gauss–Jordan with partial pivoting on r ≤ 3 rows.
+    for k in 0..r {
+        let p = (k..r).max_by(|&a, &b| m[a][k].norm().total_cmp(&m[b][k].norm()))?;
+        let size = m[p][k].norm();
+        if size <= 1e-12 * scale || size.is_nan() {
+            return None;
+        }
+        m.swap(k, p);
+        let pivot = m[k][k];
+        for v in m[k].iter_mut() {
+            *v /= pivot;
+        }
+        for i in 0..r {
+            if i != k {
+                let f = m[i][k];
+                let row_k = m[k];
+                for (v, w) in m[i].iter_mut().zip(row_k) {
+                    *v -= f * w;
+                }
+            }
+        }
+    }
+    let mut out = Split7::zero();
+    for s in 0..r {
+        for k in 0..N_DOF {
+            out.re[s][k] = m[s][3 + k].re;
+            out.im[s][k] = m[s][3 + k].im;
+        }
+    }
+    Some(out)
+}
+
+/// The quadratic forms before (W₀ = P Z⁻¹) and after the Woodbury update W₁ = W₀ − (W₀ E) R of
+/// [`woodbury`]'s R on the support S, in L lanes.
+#[inline(always)]
+fn updated_forms<const L: usize>(
+    inv: &Split7,
+    (update, support): (&Split7, &[usize]),
+    sigma: [&Mat7; 2],
+    projection: &[[f64; N_DOF]],
+    out: [&mut [f64]; 2],
+) {
+    let n = projection.len();
+    let (wr, wi) = project::<L>(inv, projection);
+    let [before, after] = out;
+    powers_of(&wr, &wi, sigma[0], before, n);
+    let (mut ur, mut ui) = (wr, wi);
+    for (s, &ks) in support.iter().enumerate() {
+        for k in 0..N_DOF {
+            let (a, b) = (update.re[s][k], update.im[s][k]);
+            for o in 0..L {
+                ur[k][o] -= wr[ks][o] * a - wi[ks][o] * b;
+                ui[k][o] -= wr[ks][o] * b + wi[ks][o] * a;
+            }
+        }
+    }
+    powers_of(&ur, &ui, sigma[1], after, n);
+}
+
+/// u Σ_τ uᴴ for each row u = p Z⁻¹ of W = P Z⁻¹ in L lanes, into `out[..projection.len()]`: with u = a + ib
+/// and Σ_τ real symmetric it is a Σ_τ aᵀ + b Σ_τ bᵀ; V = Σ_τ Wᵀ per lane, then one dot product per lane.
+#[inline(always)]
+fn quadratic_forms<const L: usize>(inv: &Split7, sigma: &Mat7, projection: &[[f64; N_DOF]], out: &mut [f64]) {
+    let (wr, wi) = project::<L>(inv, projection);
+    powers_of(&wr, &wi, sigma, out, projection.len());
+}
+
+/// The quadratic forms of [`quadratic_forms`] from W's lanes, into `out[..n]`.
+#[inline(always)]
+fn powers_of<const L: usize>(wr: &Lanes<L>, wi: &Lanes<L>, sigma: &Mat7, out: &mut [f64], n: usize) {
+    let mut power = [0.0; L];
+    for l in 0..N_DOF {
+        let (mut vr, mut vi) = ([0.0; L], [0.0; L]);
+        for k in 0..N_DOF {
+            let s = sigma[(k, l)];
+            for o in 0..L {
+                vr[o] += s * wr[k][o];
+                vi[o] += s * wi[k][o];
+            }
+        }
+        for o in 0..L {
+            power[o] += vr[o] * wr[l][o] + vi[o] * wi[l][o];
+        }
+    }
+    out[..n].copy_from_slice(&power[..n]);
+}
+
 /// Per DOF k, one value per projected row (lane).
-type Lanes = [[f64; MAX_PROJECTED]; N_DOF];
+type Lanes<const L: usize> = [[f64; L]; N_DOF];
 
 /// (Re Z⁻¹) m and (Im Z⁻¹) m for one real column m, over whole padded columns (vectorizes).
 #[inline(always)]

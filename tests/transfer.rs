@@ -253,3 +253,67 @@ fn projected_powers_equal_the_sum_over_muscles() {
     println!("projected powers vs exact: {worst:.2e} relative");
     assert!(worst < 1e-10);
 }
+
+/// Before and after a device from one inversion (Woodbury on ΔZ's DOF) equal two separate solves, for ΔZ on
+/// one, two and three DOF and on all seven (the fallback that inverts Z + ΔZ).
+#[test]
+fn the_low_rank_update_equals_two_solves() {
+    let model = common::default_model();
+    let p = &model.postures[3];
+    let kernel = TransferKernel::new(p);
+    let w = omega(6.5);
+    let force = force_response(&model.peak_forces(), &model.t1_s, &model.t2_s, w);
+    let jv = p.hand_linear_jacobian().unwrap();
+    let basis = tremorplan::transfer::TorqueBasis::new(&p.moment_arms);
+    let sigma_before = basis.covariance(&force, &[0.01; 50]);
+    let sigma_after = basis.covariance(&force, &std::array::from_fn(|j| 0.01 * (1.0 - 0.01 * j as f64)));
+    for (rows, support) in [
+        (7usize, vec![5]),
+        (10, vec![5, 6]),
+        (10, vec![0, 3, 4]),
+        (7, (0..7).collect()),
+    ] {
+        let mut projection: Vec<[f64; 7]> = (0..7)
+            .map(|i| std::array::from_fn(|k| f64::from(u8::from(k == i))))
+            .collect();
+        if rows == 10 {
+            projection.extend((0..3).map(|r| std::array::from_fn(|k| jv[(r, k)])));
+        }
+        let mut extra = CMat7::zeros();
+        for (a, &i) in support.iter().enumerate() {
+            for (b, &j) in support.iter().enumerate() {
+                let v = if a == b {
+                    Complex64::new(2.0, 0.4 * w / 40.0)
+                } else {
+                    Complex64::new(0.3, -0.05)
+                };
+                extra[(i, j)] = v;
+            }
+        }
+        let (mut b1, mut a1, mut b2, mut a2) = ([0.0; 10], [0.0; 10], [0.0; 10], [0.0; 10]);
+        kernel
+            .projected_powers_pair_into(
+                w,
+                [&sigma_before, &sigma_after],
+                &extra,
+                &projection,
+                [&mut b1, &mut a1],
+            )
+            .unwrap();
+        kernel
+            .projected_powers_into(w, &sigma_before, None, &projection, &mut b2)
+            .unwrap();
+        kernel
+            .projected_powers_into(w, &sigma_after, Some(&extra), &projection, &mut a2)
+            .unwrap();
+        let worst = (0..rows)
+            .map(|o| ((b1[o] - b2[o]) / b2[o]).abs().max(((a1[o] - a2[o]) / a2[o]).abs()))
+            .fold(0.0f64, f64::max);
+        println!("ΔZ on {support:?}, {rows} rows: low-rank update vs two solves {worst:.2e} relative");
+        assert!(worst < 1e-10);
+        assert!(
+            (0..rows).any(|o| (a2[o] / b2[o] - 1.0).abs() > 1e-3),
+            "the device changes something"
+        );
+    }
+}

@@ -260,24 +260,35 @@ impl<'a> PlanOnPopulation<'a> {
                     }
                     _ => None,
                 };
-                for after in [false, true] {
-                    let extra = if after { self.added[c].as_ref() } else { None };
-                    let powers = match &covariances {
-                        Some(sigma) => {
-                            let mut powers = [0.0; MAX_PROJECTED];
+                // Before and after: with a device, one inversion and a low-rank update where ΔZ allows.
+                let mut both = [[0.0; MAX_PROJECTED]; 2];
+                match (&covariances, self.added[c].as_ref()) {
+                    (Some(sigma), Some(extra)) => {
+                        let [b, a] = &mut both;
+                        kernel
+                            .projected_powers_pair_into(w, [&sigma[0], &sigma[1]], extra, projection, [b, a])
+                            .map_err(singular)?;
+                    }
+                    (Some(sigma), None) => {
+                        for (k, powers) in both.iter_mut().enumerate() {
                             kernel
-                                .projected_powers_into(w, &sigma[usize::from(after)], extra, projection, &mut powers)
+                                .projected_powers_into(w, &sigma[k], None, projection, powers)
                                 .map_err(singular)?;
-                            powers
                         }
-                        None => {
+                    }
+                    (None, _) => {
+                        for (k, powers) in both.iter_mut().enumerate() {
+                            let extra = if k == 1 { self.added[c].as_ref() } else { None };
                             buf.resize(n * N_MUSCLES, Complex64::new(0.0, 0.0));
                             kernel
                                 .projected_into(w, &force, extra, projection, &mut buf)
                                 .map_err(singular)?;
-                            weights[usize::from(after)].powers(&buf[..n * N_MUSCLES], n)
+                            *powers = weights[k].powers(&buf[..n * N_MUSCLES], n);
                         }
-                    };
+                    }
+                }
+                for after in [false, true] {
+                    let powers = both[usize::from(after)];
                     let power = |o: usize| powers[o];
                     let pick = |pair: &mut (f64, f64), v: f64| {
                         if after {

@@ -343,13 +343,7 @@ impl TransferKernel {
             out.len()
         );
         let inv = self.invert(&self.impedance(omega, extra), omega)?;
-        // As few lanes as the rows need (7 DOF: 8; 7 DOF and 3 hand axes: 12): the two lane loops are most of
-        // the work after the inversion.
-        match n {
-            0..=8 => quadratic_forms::<8>(&inv, torque_covariance, projection, out),
-            9..=12 => quadratic_forms::<12>(&inv, torque_covariance, projection, out),
-            _ => quadratic_forms::<MAX_PROJECTED>(&inv, torque_covariance, projection, out),
-        }
+        with_lanes!(n, quadratic_forms(&inv, torque_covariance, projection, out));
         Ok(())
     }
 
@@ -395,17 +389,16 @@ impl TransferKernel {
             None
         };
         let Some(update) = rank_update else {
-            quadratic_forms::<MAX_PROJECTED>(&inv, sigma_before, projection, before);
+            with_lanes!(n, quadratic_forms(&inv, sigma_before, projection, before));
             let inv_after = self.invert(&self.impedance(omega, Some(extra)), omega)?;
-            quadratic_forms::<MAX_PROJECTED>(&inv_after, sigma_after, projection, after);
+            with_lanes!(n, quadratic_forms(&inv_after, sigma_after, projection, after));
             return Ok(());
         };
         let update = (&update, &support[..r]);
-        match n {
-            0..=8 => updated_forms::<8>(&inv, update, [sigma_before, sigma_after], projection, [before, after]),
-            9..=12 => updated_forms::<12>(&inv, update, [sigma_before, sigma_after], projection, [before, after]),
-            _ => updated_forms::<MAX_PROJECTED>(&inv, update, [sigma_before, sigma_after], projection, [before, after]),
-        }
+        with_lanes!(
+            n,
+            updated_forms(&inv, update, [sigma_before, sigma_after], projection, [before, after])
+        );
         Ok(())
     }
 
@@ -463,15 +456,16 @@ fn to_matrix(inv: &Split7) -> CMat7 {
 /// (an 8-row column becomes two 4-wide registers), else as is. FMA stays off on purpose: without contraction
 /// every element sees the same operations in the same order, so results are bit-identical on every x86-64
 /// machine, with or without AVX2.
+/// `on TYPE:` names the type of `self` (the default is [`TransferKernel`]).
 macro_rules! dispatched {
-    ($(#[$doc:meta])* $vis:vis fn $name:ident(&self $(, $arg:ident: $ty:ty)*) -> $ret:ty = $body:ident) => {
+    (on $owner:ty: $(#[$doc:meta])* $vis:vis fn $name:ident(&self $(, $arg:ident: $ty:ty)*) -> $ret:ty = $body:ident) => {
         $(#[$doc])*
         $vis fn $name(&self $(, $arg: $ty)*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx2")]
-                unsafe fn with_avx2(kernel: &TransferKernel $(, $arg: $ty)*) -> $ret {
-                    kernel.$body($($arg),*)
+                unsafe fn with_avx2(this: &$owner $(, $arg: $ty)*) -> $ret {
+                    this.$body($($arg),*)
                 }
                 if std::is_x86_feature_detected!("avx2") {
                     // SAFETY: the processor was just checked to support AVX2.
@@ -481,8 +475,24 @@ macro_rules! dispatched {
             self.$body($($arg),*)
         }
     };
+    ($(#[$doc:meta])* $vis:vis fn $name:ident(&self $(, $arg:ident: $ty:ty)*) -> $ret:ty = $body:ident) => {
+        dispatched! { on TransferKernel: $(#[$doc])* $vis fn $name(&self $(, $arg: $ty)*) -> $ret = $body }
+    };
 }
 use dispatched;
+
+/// Calls `$f::<L>(args)` with L the fewest lanes (8, 12 or [`MAX_PROJECTED`]) that hold `$n` projected rows:
+/// the lane loops are most of the work after an inversion, and each lane's arithmetic is the same whatever L.
+macro_rules! with_lanes {
+    ($n:expr, $f:ident($($arg:expr),* $(,)?)) => {
+        match $n {
+            0..=8 => $f::<8>($($arg),*),
+            9..=12 => $f::<12>($($arg),*),
+            _ => $f::<MAX_PROJECTED>($($arg),*),
+        }
+    };
+}
+use with_lanes;
 
 /// Most rows of a projection (7 DOF and 3 hand axes).
 pub const MAX_PROJECTED: usize = 16;
@@ -560,21 +570,11 @@ impl TorqueBasis {
         sigma
     }
 
-    /// Σ_j c_j outer_j with c_j = w_j |f_j|², over whole 4-wide registers, compiled for AVX2 when the
-    /// processor has it (as [`TransferKernel`]'s loops; no FMA, so the bits are the same on every machine).
-    fn packed_dispatched(&self, force: &CVec50, weights: &[f64; N_MUSCLES]) -> [f64; PACKED_PAD] {
-        #[cfg(target_arch = "x86_64")]
-        {
-            #[target_feature(enable = "avx2")]
-            unsafe fn with_avx2(basis: &TorqueBasis, force: &CVec50, weights: &[f64; N_MUSCLES]) -> [f64; PACKED_PAD] {
-                basis.packed(force, weights)
-            }
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the processor was just checked to support AVX2.
-                return unsafe { with_avx2(self, force, weights) };
-            }
-        }
-        self.packed(force, weights)
+    dispatched! {
+        on TorqueBasis:
+        /// Σ_j c_j outer_j with c_j = w_j |f_j|², over whole 4-wide registers, compiled for AVX2 when the
+        /// processor has it (as [`TransferKernel`]'s loops; no FMA, so the bits are the same on every machine).
+        fn packed_dispatched(&self, force: &CVec50, weights: &[f64; N_MUSCLES]) -> [f64; PACKED_PAD] = packed
     }
 
     #[inline(always)]

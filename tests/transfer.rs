@@ -212,6 +212,17 @@ fn projected_rows_equal_projection_of_the_exact_solve() {
     assert!(worst < 1e-10);
 }
 
+/// Projection rows: the 7 DOF's unit vectors, then the hand Jacobian's 3 rows if given.
+fn dof_rows_and_hand(hand: Option<&tremorplan::dof::Mat3x7>) -> Vec<[f64; 7]> {
+    let mut rows: Vec<[f64; 7]> = (0..7)
+        .map(|i| std::array::from_fn(|k| f64::from(u8::from(k == i))))
+        .collect();
+    if let Some(jv) = hand {
+        rows.extend((0..3).map(|r| std::array::from_fn(|k| jv[(r, k)])));
+    }
+    rows
+}
+
 /// The quadratic form through the torque spectral matrix equals the sum over muscles of the projected rows'
 /// powers, with a device's ΔZ and uneven drive powers (checked against the exact solve's rows).
 #[test]
@@ -222,10 +233,7 @@ fn projected_powers_equal_the_sum_over_muscles() {
     let w = omega(5.0);
     let force = force_response(&model.peak_forces(), &model.t1_s, &model.t2_s, w);
     let jv = p.hand_linear_jacobian().unwrap();
-    let mut projection: Vec<[f64; 7]> = (0..7)
-        .map(|i| std::array::from_fn(|k| f64::from(u8::from(k == i))))
-        .collect();
-    projection.extend((0..3).map(|r| std::array::from_fn(|k| jv[(r, k)])));
+    let projection = dof_rows_and_hand(Some(&jv));
     let weights: [f64; 50] = std::array::from_fn(|j| 0.01 * (1.0 + (j % 7) as f64));
     let mut extra = CMat7::zeros();
     extra[(3, 3)] = Complex64::new(2.0, 0.3);
@@ -273,12 +281,7 @@ fn the_low_rank_update_equals_two_solves() {
         (10, vec![0, 3, 4]),
         (7, (0..7).collect()),
     ] {
-        let mut projection: Vec<[f64; 7]> = (0..7)
-            .map(|i| std::array::from_fn(|k| f64::from(u8::from(k == i))))
-            .collect();
-        if rows == 10 {
-            projection.extend((0..3).map(|r| std::array::from_fn(|k| jv[(r, k)])));
-        }
+        let projection = dof_rows_and_hand((rows == 10).then_some(&jv));
         let mut extra = CMat7::zeros();
         for (a, &i) in support.iter().enumerate() {
             for (b, &j) in support.iter().enumerate() {

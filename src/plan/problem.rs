@@ -521,6 +521,7 @@ fn subject_cases(
             Some(p) => p.subject_undescribed(model, s)?,
             None => crate::population::Subject::nominal(model, 0),
         };
+        own_drives = subject.drive_amplitude.is_some();
         let chain = subject.chain(model)?;
         for (k, &p) in posture_idx.iter().enumerate() {
             let l = subject.limb(model, &model.postures[p], chain.as_ref());
@@ -547,7 +548,6 @@ fn subject_cases(
                     Some(a) => f_s.component_mul(&a.map(|v| Complex64::new(v, 0.0))),
                     None => f_s,
                 });
-                own_drives = subject.drive_amplitude.is_some();
             }
         }
     }

@@ -112,19 +112,8 @@ impl Recording {
                 Vec::with_capacity(self.len()),
             ];
             for k in 0..self.len() {
-                let angles = shoulder_to_dh(e[k], s[k], r[k]).ok_or_else(|| Error::Invalid {
-                    location: here(),
-                    message: format!(
-                        "at t = {} s (sample {}) the shoulder is in gimbal lock of the DH chain (θ2 = ±90°: \
-                         elv_angle {:.4}°, shoulder_elv {:.4}°, shoulder_rot {:.4}°), where θ1 and θ3 are undefined; \
-                         expected a posture away from it",
-                        super::short(self.time_s[k]),
-                        k + 1,
-                        e[k].to_degrees(),
-                        s[k].to_degrees(),
-                        r[k].to_degrees()
-                    ),
-                })?;
+                let angles = shoulder_to_dh(e[k], s[k], r[k])
+                    .ok_or_else(|| gimbal_lock(here(), self.time_s[k], k, [e[k], s[k], r[k]]))?;
                 for (t, a) in theta.iter_mut().zip(angles) {
                     t.push(a);
                 }
@@ -138,14 +127,7 @@ impl Recording {
                 });
             }
         } else if !present.is_empty() {
-            return Err(Error::Invalid {
-                location: here(),
-                message: format!(
-                    "the DH shoulder angles need all three of elv_angle, shoulder_elv, shoulder_rot (each mixes \
-                     them); the recording has only {}",
-                    present.join(", ")
-                ),
-            });
+            return Err(partial_shoulder(here(), &present));
         }
         for c in [
             Coordinate::ElbowFlexion,
@@ -228,14 +210,7 @@ impl DhConverter {
                 outs.push((d, DhSource::Shoulder(k)));
             }
         } else if !present.is_empty() {
-            return Err(Error::Invalid {
-                location: here(),
-                message: format!(
-                    "the DH shoulder angles need all three of elv_angle, shoulder_elv, shoulder_rot (each mixes \
-                     them); the recording has only {}",
-                    present.join(", ")
-                ),
-            });
+            return Err(partial_shoulder(here(), &present));
         }
         for c in [
             Coordinate::ElbowFlexion,
@@ -278,19 +253,7 @@ impl DhConverter {
         let mut theta = [0.0; 3];
         if let Some([e, s, r]) = self.shoulder {
             let (e, s, r) = (raw[e], raw[s], raw[r]);
-            let angles = shoulder_to_dh(e, s, r).ok_or_else(|| Error::Invalid {
-                location: Location::file(file),
-                message: format!(
-                    "at t = {} s (sample {}) the shoulder is in gimbal lock of the DH chain (θ2 = ±90°: \
-                     elv_angle {:.4}°, shoulder_elv {:.4}°, shoulder_rot {:.4}°), where θ1 and θ3 are undefined; \
-                     expected a posture away from it",
-                    super::short(t),
-                    k + 1,
-                    e.to_degrees(),
-                    s.to_degrees(),
-                    r.to_degrees()
-                ),
-            })?;
+            let angles = shoulder_to_dh(e, s, r).ok_or_else(|| gimbal_lock(Location::file(file), t, k, [e, s, r]))?;
             let two_pi = 2.0 * std::f64::consts::PI;
             for (i, a) in angles.into_iter().enumerate() {
                 let (prev, shift) = &mut self.unwrap[i];
@@ -312,5 +275,34 @@ impl DhConverter {
             };
         }
         Ok(())
+    }
+}
+
+/// The error for a recording with some but not all of the three OpenSim shoulder coordinates: each DH shoulder
+/// angle mixes all three, so none can be converted alone.
+fn partial_shoulder(location: Location, present: &[&str]) -> Error {
+    Error::Invalid {
+        location,
+        message: format!(
+            "the DH shoulder angles need all three of elv_angle, shoulder_elv, shoulder_rot (each mixes them); \
+             the recording has only {}",
+            present.join(", ")
+        ),
+    }
+}
+
+/// The error for sample `k` (0-based, at `t_s` s) whose shoulder coordinates `[elv_angle, shoulder_elv,
+/// shoulder_rot]` (rad) put the DH chain in gimbal lock.
+fn gimbal_lock(location: Location, t_s: f64, k: usize, shoulder_rad: [f64; 3]) -> Error {
+    let [e, s, r] = shoulder_rad.map(f64::to_degrees);
+    Error::Invalid {
+        location,
+        message: format!(
+            "at t = {} s (sample {}) the shoulder is in gimbal lock of the DH chain (θ2 = ±90°: elv_angle {e:.4}°, \
+             shoulder_elv {s:.4}°, shoulder_rot {r:.4}°), where θ1 and θ3 are undefined; expected a posture away \
+             from it",
+            super::short(t_s),
+            k + 1,
+        ),
     }
 }

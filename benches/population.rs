@@ -50,7 +50,10 @@ fn exact_subject(problem: &Problem, x: &[f64], pop: &Population, index: usize) -
 
 fn bench(c: &mut Criterion) {
     let model = Model::embedded_default().unwrap();
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/interventions/wrist-stiffness-brace.toml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../interventions/wrist-stiffness-brace.toml"
+    );
     let spec = Spec::load(std::path::Path::new(path)).unwrap();
     let problem = Problem::new(&spec, &model).unwrap();
     let planned = plan(&problem).unwrap();

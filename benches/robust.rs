@@ -19,7 +19,7 @@ fn bench(c: &mut Criterion) {
         .iter()
         .map(|name| {
             let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("interventions")
+                .join("../interventions")
                 .join(name);
             Spec::load(&path).unwrap()
         })

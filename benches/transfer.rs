@@ -11,7 +11,7 @@ use tremorplan::{Model, PostureResponse};
 
 /// Runs the numpy baseline on an exported copy of `model`; its printed line, or why it could not run.
 fn numpy_baseline(model: &Model) -> String {
-    let script = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/perf/numpy_gains.py"));
+    let script = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/perf/numpy_gains.py"));
     if !script.exists() {
         return format!("numpy baseline: {} is absent", script.display());
     }

@@ -107,7 +107,9 @@ fn two_variable_problem_matches_grid() {
     let problem = Problem::new(&s, &model).unwrap();
     let design = design_impedance(&problem, &Problem::no_reduction()).unwrap();
     let eval = |x: f64, y: f64| problem.evaluate(&[x, y], &Problem::no_reduction()).unwrap().objective;
-    let n = 201;
+    // Every point of a 201² grid at full size, 101² at smoke size (`cargo test`), then a 41² grid within one
+    // coarse step of the best point.
+    let n = common::sized("design: two-variable grid per side", 201, 101);
     let mut best = (0.0, 0.0, f64::INFINITY);
     for a in 0..n {
         for b in 0..n {

@@ -21,7 +21,10 @@ fn idx(name: &str) -> usize {
     MUSCLE_NAMES.iter().position(|m| *m == name).unwrap()
 }
 
-/// Brute force over a (n+1)² grid of (r_a, r_b) ∈ [0, r_max]² with the exact model, honouring `feasible`.
+/// Brute force over the (n+1)² grid of (r_a, r_b) ∈ [0, r_max]² with the exact model, honouring `feasible`.
+/// At full size every point of the grid; at smoke size (`cargo test`) every fifth point in each direction,
+/// then every point within two coarse steps of the best coarse one (about a twentieth of the evaluations; it
+/// finds the dense grid's optimum when the coarse grid lands in its basin, as on these smooth objectives).
 fn grid_2d(
     problem: &Problem,
     a: usize,
@@ -30,23 +33,38 @@ fn grid_2d(
     n: usize,
     feasible: impl Fn(f64, f64) -> bool,
 ) -> (f64, f64, f64) {
-    let mut best = (0.0, 0.0, f64::INFINITY);
-    for i in 0..=n {
-        for k in 0..=n {
-            let (ra, rb) = (r_max * i as f64 / n as f64, r_max * k as f64 / n as f64);
-            if !feasible(ra, rb) {
-                continue;
-            }
-            let mut s = Problem::no_reduction();
-            s[a] = 1.0 - ra;
-            s[b] = 1.0 - rb;
-            let v = problem.evaluate(&[], &s).unwrap().objective;
-            if v < best.2 {
-                best = (ra, rb, v);
+    let eval = |i: usize, k: usize| {
+        let (ra, rb) = (r_max * i as f64 / n as f64, r_max * k as f64 / n as f64);
+        if !feasible(ra, rb) {
+            return (ra, rb, f64::INFINITY);
+        }
+        let mut s = Problem::no_reduction();
+        s[a] = 1.0 - ra;
+        s[b] = 1.0 - rb;
+        (ra, rb, problem.evaluate(&[], &s).unwrap().objective)
+    };
+    let search = |is: Vec<usize>, ks: Vec<usize>, best: &mut ((usize, usize), (f64, f64, f64))| {
+        for &i in &is {
+            for &k in &ks {
+                let v = eval(i, k);
+                if v.2 < best.1.2 {
+                    *best = ((i, k), v);
+                }
             }
         }
+    };
+    let mut best = ((0, 0), (0.0, 0.0, f64::INFINITY));
+    if common::full_size() {
+        search((0..=n).collect(), (0..=n).collect(), &mut best);
+    } else {
+        let coarse = 5;
+        let every = || (0..=n).step_by(coarse).collect::<Vec<_>>();
+        search(every(), every(), &mut best);
+        let ((ci, ck), _) = best;
+        let near = |c: usize| (c.saturating_sub(2 * coarse)..=(c + 2 * coarse).min(n)).collect();
+        search(near(ci), near(ck), &mut best);
     }
-    best
+    best.1
 }
 
 #[test]
@@ -105,7 +123,8 @@ fn botulinum_plan_matches_brute_force_under_dose_caps() {
     assert!(sol.primal_residual <= 1e-8 && sol.dual_residual <= 1e-8);
 }
 
-/// Exhaustive search: every subset of ≤ k of the candidates, each solved by brute force on a grid.
+/// Exhaustive search: every subset of ≤ k of the candidates, each solved by brute force on a grid (pairs by
+/// [`grid_2d`], so coarse-to-fine at smoke size).
 fn exhaustive(problem: &Problem, candidates: &[usize], k: usize, r_max: f64) -> (Vec<usize>, f64) {
     let n = 60;
     let mut best = (Vec::new(), f64::INFINITY);

@@ -144,6 +144,48 @@ fn figure3(w: &mut Writer, model: &Model) -> Result<()> {
     Ok(())
 }
 
+/// `robustness.json`, written by `reproduce`: the robustness analyses of Figure 4 (paper section 3.4).
+///
+/// ```
+/// let schemas = tremorplan::report::schemas::json_schemas();
+/// let (_, schema) = schemas.iter().find(|(f, _)| *f == "robustness.json").unwrap();
+/// assert!(serde_json::to_string(schema).unwrap().contains("co_contraction_k_only"));
+/// ```
+#[derive(serde::Serialize, schemars::JsonSchema)]
+pub struct RobustnessFile<'a> {
+    /// The model and the tool that produced the file.
+    pub provenance: Provenance,
+    /// Random samples per randomized analysis.
+    pub samples: usize,
+    /// Seed of the random samples.
+    pub seed: u64,
+    /// One result per analysis that ran (frequency, time constants, subject size, posture, ...).
+    pub analyses: &'a [crate::analysis::robustness::RobustnessResult],
+    /// Co-contraction with only the stiffness K raised (the paper's variant).
+    pub co_contraction_k_only: &'a crate::analysis::robustness::RobustnessResult,
+    /// Analyses that did not run: (analysis, why).
+    pub not_run: Vec<(&'static str, &'a str)>,
+}
+
+/// `sensitivity_summary.json`, written by `reproduce`: the normalized sensitivities of Figure 5 (paper
+/// section 3.5) at 6 Hz.
+///
+/// ```
+/// let schemas = tremorplan::report::schemas::json_schemas();
+/// assert!(schemas.iter().any(|(f, _)| *f == "sensitivity_summary.json"));
+/// ```
+#[derive(serde::Serialize, schemars::JsonSchema)]
+pub struct SensitivityFile<'a> {
+    /// The model and the tool that produced the file.
+    pub provenance: Provenance,
+    /// Frequency of the sensitivities (Hz).
+    pub frequency_hz: f64,
+    /// How an off-diagonal element is perturbed: `pair` (both symmetric entries together).
+    pub convention: &'static str,
+    /// Per element of I, D and K: mean sensitivity, fraction positive, ...
+    pub summary: &'a crate::sensitivity::SensitivitySummary,
+}
+
 /// Figure 4 (per-muscle mean gains per condition) and robustness.json.
 fn figure4(w: &mut Writer, model: &Model, opts: &RobustnessOptions, inputs: &ClaimInputs) -> Result<()> {
     let name = &model.name;
@@ -167,15 +209,6 @@ fn figure4(w: &mut Writer, model: &Model, opts: &RobustnessOptions, inputs: &Cla
                 "rad/MVC",
             ),
         )?;
-    }
-    #[derive(serde::Serialize, schemars::JsonSchema)]
-    struct RobustnessFile<'a> {
-        provenance: Provenance,
-        samples: usize,
-        seed: u64,
-        analyses: &'a [crate::analysis::robustness::RobustnessResult],
-        co_contraction_k_only: &'a crate::analysis::robustness::RobustnessResult,
-        not_run: Vec<(&'static str, &'a str)>,
     }
     let robustness_json = json_bytes(
         &RobustnessFile {
@@ -239,13 +272,6 @@ fn figure5(w: &mut Writer, model: &Model, inputs: &ClaimInputs) -> Result<()> {
                 "fraction",
             ),
         )?;
-    }
-    #[derive(serde::Serialize, schemars::JsonSchema)]
-    struct SensitivityFile<'a> {
-        provenance: Provenance,
-        frequency_hz: f64,
-        convention: &'static str,
-        summary: &'a crate::sensitivity::SensitivitySummary,
     }
     let sens_json = json_bytes(
         &SensitivityFile {

@@ -26,6 +26,14 @@ pub fn json_schemas() -> Vec<(&'static str, schemars::Schema)> {
         ),
         ("summary.json", schemars::schema_for!(super::tremor::Summary<'static>)),
         ("provenance.json", schemars::schema_for!(crate::provenance::Provenance)),
+        (
+            "robustness.json",
+            schemars::schema_for!(super::reproduce::RobustnessFile<'static>),
+        ),
+        (
+            "sensitivity_summary.json",
+            schemars::schema_for!(super::reproduce::SensitivityFile<'static>),
+        ),
     ]
 }
 

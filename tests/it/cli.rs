@@ -233,6 +233,9 @@ fn reproduce_writes_every_figure_and_the_claims() {
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
+    // The JSON files fit their documented schemas (docs/schemas/).
+    crate::schemas::check("robustness.json", &out.join("robustness.json"));
+    crate::schemas::check("sensitivity_summary.json", &out.join("sensitivity_summary.json"));
     let claims = std::fs::read_to_string(out.join("claims.csv")).unwrap();
     assert!(claims.starts_with("claim,statement,paper_value,our_value,tolerance,pass\n"));
     assert!(claims.contains("principle4-top-pairs,"));

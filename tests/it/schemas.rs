@@ -2,7 +2,8 @@
 //! (`tremorplan::report::schemas`), so they cannot drift. The committed files must equal what the types give
 //! now (`TREMORPLAN_UPDATE_SCHEMAS=1 cargo test --test it schemas::` rewrites them after a deliberate change),
 //! and real outputs must fit them: every key of every object in a written plan.json, fit.json,
-//! population.json, summary.json and provenance.json is a property its schema declares.
+//! population.json, summary.json and provenance.json (here) and robustness.json and sensitivity_summary.json
+//! (`cli::reproduce_writes_every_figure_and_the_claims`) is a property its schema declares.
 
 use crate::common;
 
@@ -95,7 +96,8 @@ fn undeclared(root: &Value, schema: &Value, value: &Value, at: &str, out: &mut V
     }
 }
 
-fn check(output: &str, file: &Path) {
+/// Fails unless every key of `file` (a written `output`, e.g. `plan.json`) is declared by its schema.
+pub(crate) fn check(output: &str, file: &Path) {
     let schema = json_schemas().into_iter().find(|(o, _)| *o == output).unwrap().1;
     let schema = serde_json::to_value(&schema).unwrap();
     let value: Value = serde_json::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();

@@ -263,29 +263,25 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
     let mut sensor_report = None;
     let mut sensor_inference = None;
     if let Some(site) = &args.sensor {
-        if args.recordings.len() != 1 {
-            return Err(Error::usage(
-                "--sensor",
-                format!("one sensor recording at a time; found {}", args.recordings.len()),
-            ));
-        }
-        let request = super::sensor::SensorRequest {
+        let request = crate::inference::sensor_run::SensorRequest {
             site,
             distance_m: args.sensor_distance_m,
             mounting: &args.mounting,
             windows: &args.windows,
-            units: super::sensor::csv_units(args.gyro_units.as_deref(), args.acc_units.as_deref())?,
+            gyro_units: args.gyro_units.as_deref(),
+            acc_units: args.acc_units.as_deref(),
             resolution_hz: args.resolution,
         };
-        let (inference, report, w) = super::sensor::infer_from_sensor(
+        let run = crate::inference::sensor_run::infer_sensor_recording(
             &c.model,
-            &args.recordings[0],
+            &args.recordings,
             &request,
             c.postures[0],
             &c.settings,
-            console,
+            &mut |n| console.note(n),
         )?;
-        warnings.extend(w);
+        let (inference, report) = (run.inference, run.report);
+        warnings.extend(run.warnings);
         sensor_inference = Some(inference);
         sensor_report = Some(report);
     }

@@ -12,7 +12,6 @@ mod rank;
 mod reproduce;
 mod robustness;
 mod sensitivity;
-mod sensor;
 mod simulate;
 mod sweep;
 mod tremor;

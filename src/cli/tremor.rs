@@ -110,10 +110,10 @@ pub fn run(args: TremorArgs, console: &mut Console) -> Result<Outcome> {
             QualityArg::Ignore => QualityPolicy::Ignore,
         };
     }
-    let units = super::sensor::csv_units(args.gyro_units.as_deref(), args.acc_units.as_deref())?;
+    let units = crate::recording::imu::CsvUnits::parse(args.gyro_units.as_deref(), args.acc_units.as_deref())?;
     // Refuse an output folder that cannot be replaced before reading days of data.
     let mut out = OutputDir::create(&args.out, "tremor")?;
-    let mut source = super::sensor::open_imu(&args.recording, units)?;
+    let mut source = crate::recording::tsdf::open_imu(&args.recording, units)?;
     let bar = console.progress();
     bar.begin(
         &format!("reading {}", args.recording.display()),

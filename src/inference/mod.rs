@@ -91,6 +91,7 @@ pub mod posture;
 mod profile;
 pub mod sensor;
 pub mod sensor_fit;
+pub mod sensor_run;
 pub mod sensor_simulate;
 pub mod sensor_spectrum;
 pub mod simulate;

@@ -187,6 +187,31 @@ pub struct CsvUnits {
     pub acc: Option<AccUnit>,
 }
 
+impl CsvUnits {
+    /// The units given by name (`--gyro-units`, `--acc-units`; either may be left out); an unknown unit is an
+    /// error listing the valid ones.
+    ///
+    /// ```
+    /// use tremorplan::recording::imu::{CsvUnits, GyroUnit};
+    /// let u = CsvUnits::parse(Some("deg/s"), None).unwrap();
+    /// assert_eq!((u.gyro, u.acc), (Some(GyroUnit::DegPerS), None));
+    /// let e = CsvUnits::parse(None, Some("mg")).unwrap_err().to_string();
+    /// assert!(e.contains("`mg`") && e.contains("m/s2"), "{e}");
+    /// ```
+    pub fn parse(gyro: Option<&str>, acc: Option<&str>) -> Result<CsvUnits> {
+        Ok(CsvUnits {
+            gyro: gyro
+                .map(|u| {
+                    GyroUnit::parse(u).ok_or_else(|| Error::unknown("gyroscope unit", u, ["deg/s", "rad/s"], None))
+                })
+                .transpose()?,
+            acc: acc
+                .map(|u| AccUnit::parse(u).ok_or_else(|| Error::unknown("accelerometer unit", u, ["g", "m/s2"], None)))
+                .transpose()?,
+        })
+    }
+}
+
 /// The name of the time column of an IMU CSV.
 pub const CSV_TIME_COLUMN: &str = "time_s";
 

@@ -633,6 +633,28 @@ impl ImuSource for TsdfReader {
     }
 }
 
+/// Opens a wearable-sensor recording: an IMU CSV (a `.csv` file, read with `units` where its header does not
+/// state them) or a TSDF recording (its metadata file, or its folder: [`metadata_path`]).
+///
+/// ```
+/// use tremorplan::recording::imu::CsvUnits;
+/// let dir = std::env::temp_dir().join(format!("tremorplan-open-imu-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let csv = dir.join("watch.csv");
+/// std::fs::write(&csv, "time_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s\n0,0,0,0\n0.01,0,0,0\n").unwrap();
+/// let source = tremorplan::recording::tsdf::open_imu(&csv, CsvUnits::default()).unwrap();
+/// assert!(!source.info().has_accelerometer);
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn open_imu(path: &Path, units: super::imu::CsvUnits) -> Result<Box<dyn ImuSource>> {
+    let is_csv = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    if is_csv {
+        Ok(Box::new(super::imu::open_csv(path, units)?))
+    } else {
+        Ok(Box::new(TsdfReader::open(&metadata_path(path)?)?))
+    }
+}
+
 /// The metadata file of a TSDF recording given as a file or a folder: a folder must hold exactly one
 /// `*meta.json` (ParaDigMa's `imu_meta.json`, the tsdf package's `*_meta.json`).
 pub fn metadata_path(path: &Path) -> Result<PathBuf> {

@@ -105,6 +105,8 @@ const FOLDER_LAYERS: &[(&str, &[&[&str]])] = &[
             &["sensor_fit"],
             // Readers and writers of a fit's results.
             &["drive_file", "warnings"],
+            // A sensor recording's fit as the command line and the Python package run it.
+            &["sensor_run"],
         ],
     ),
     (
@@ -144,8 +146,6 @@ const FOLDER_LAYERS: &[(&str, &[&[&str]])] = &[
         &[
             &["console"],
             &["args"],
-            // Wearable-sensor input shared by `infer` and `tremor`.
-            &["sensor"],
             &[
                 "design",
                 "gains",

@@ -1,0 +1,208 @@
+//! A wearable-sensor recording's fit as the command line (`tremorplan infer --sensor SITE`) and the Python
+//! package (`tremorplan.infer(..., sensor=SITE)`) run it: the options as given checked, the recording opened
+//! (twice when only its tremor windows are fitted: once for the labels, once for the spectra; both streamed),
+//! the sensor's cross-spectra, then [`infer_sensor`] with its mounting, and the warnings of the run.
+//!
+//! Messages name the command line's options (`--sensor`, `--posture`, `--sensor-distance-m`, `--mounting`,
+//! `--windows`, `--model`), as [`Error::Usage`]'s `option` where they are usage errors, so that another caller
+//! can name its own parameters.
+
+use std::path::{Path, PathBuf};
+
+use super::Inference;
+use super::InferenceSettings;
+use super::sensor::{SensorSite, parse_mounting};
+use super::sensor_fit::{GRAVITY_TOLERANCE_DEG, Mounting, SensorReport, SensorSetup, infer_sensor};
+use super::sensor_spectrum::{WindowSelection, sensor_spectrum};
+use crate::error::{Error, Location, Result};
+use crate::model::Model;
+use crate::recording::imu::{CsvUnits, STANDARD_GRAVITY};
+use crate::recording::tsdf::open_imu;
+use crate::tremor::{Definitions, TremorSettings, analyze};
+
+/// The sensor options of a fit, as given (the command line's strings).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorRequest<'a> {
+    /// The site: `forearm` (aliases `watch`, `wrist`) or `hand` (`glove`, `ring`).
+    pub site: &'a str,
+    /// The sensor's distance from its segment's proximal joint centre (m); `None`: the site's default.
+    pub distance_m: Option<f64>,
+    /// The sensor's axes in the segment's link frame (`+x,+y,+z`, ...), or `unknown`.
+    pub mounting: &'a str,
+    /// The samples fitted: `all`, or `tremor` (the windows `tremorplan tremor` labels tremor).
+    pub windows: &'a str,
+    /// The gyroscope's unit of a CSV whose header does not state it (`deg/s`, `rad/s`).
+    pub gyro_units: Option<&'a str>,
+    /// The accelerometer's unit of a CSV whose header does not state it (`g`, `m/s2`).
+    pub acc_units: Option<&'a str>,
+    /// The Welch resolution (Hz).
+    pub resolution_hz: f64,
+}
+
+/// A sensor recording's fit: the inference, the sensor's report (fit.json's `sensor`) and the warnings of the
+/// run (the caller adds [`super::warnings::implausible_drive`]).
+#[derive(Debug, Clone)]
+pub struct SensorRun {
+    /// The inferred drive.
+    pub inference: Inference,
+    /// Where the sensor was, its mounting, what it can and cannot identify.
+    pub report: SensorReport,
+    /// A mean acceleration that is not gravity's, a gravity far from the one the posture predicts.
+    pub warnings: Vec<String>,
+}
+
+/// Fits one sensor recording (`recordings` must be exactly one: a TSDF recording, its metadata or folder, or an
+/// IMU CSV) held in the tabulated posture `posture` (required: a sensor records no joint angles). `note` is
+/// told what was done as it is done, for a console (how many windows were labelled tremor); not warnings.
+///
+/// ```no_run
+/// use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
+/// let model = tremorplan::Model::embedded_default()?;
+/// let request = SensorRequest {
+///     site: "watch",
+///     distance_m: None,
+///     mounting: "unknown",
+///     windows: "all",
+///     gyro_units: None,
+///     acc_units: None,
+///     resolution_hz: 0.25,
+/// };
+/// let settings = tremorplan::inference::InferenceSettings::default();
+/// let run = infer_sensor_recording(&model, &["watch.csv".into()], &request, Some(3), &settings, &mut |n| eprintln!("{n}"))?;
+/// println!("{:?}", run.report.identifiability.invisible);
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
+///
+/// Bad options are errors that name the option, before the recording is read:
+///
+/// ```
+/// use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
+/// let model = tremorplan::Model::embedded_default().unwrap();
+/// let settings = tremorplan::inference::InferenceSettings::default();
+/// let mut request = SensorRequest {
+///     site: "ankle",
+///     distance_m: None,
+///     mounting: "unknown",
+///     windows: "all",
+///     gyro_units: None,
+///     acc_units: None,
+///     resolution_hz: 0.25,
+/// };
+/// let run = |r: &SensorRequest, posture| infer_sensor_recording(&model, &["w.csv".into()], r, posture, &settings, &mut |_| {});
+/// let e = run(&request, Some(3)).unwrap_err().to_string();
+/// assert!(e.starts_with("--sensor: unknown sensor site `ankle`"), "{e}");
+/// request.site = "watch";
+/// assert!(run(&request, None).unwrap_err().to_string().starts_with("--posture: "));
+/// request.distance_m = Some(0.9);
+/// assert!(run(&request, Some(3)).unwrap_err().to_string().starts_with("--sensor-distance-m: "));
+/// ```
+pub fn infer_sensor_recording(
+    model: &Model,
+    recordings: &[PathBuf],
+    request: &SensorRequest,
+    posture: Option<usize>,
+    settings: &InferenceSettings,
+    note: &mut dyn FnMut(&str),
+) -> Result<SensorRun> {
+    let [path] = recordings else {
+        return Err(Error::usage(
+            "--sensor",
+            format!("one sensor recording at a time; found {}", recordings.len()),
+        ));
+    };
+    let path: &Path = path;
+    let units = CsvUnits::parse(request.gyro_units, request.acc_units)?;
+    let site = SensorSite::parse(request.site).map_err(|e| Error::usage("--sensor", e.to_string()))?;
+    let Some(p) = posture else {
+        return Err(Error::usage(
+            "--posture",
+            format!(
+                "{}: a sensor recording has no joint angles; give the posture the patient held (name or number)",
+                path.display()
+            ),
+        ));
+    };
+    let chain = model.chain.as_ref().ok_or_else(|| {
+        Error::usage(
+            "--model",
+            "the model has no kinematic chain (kinematics.toml): a sensor needs one",
+        )
+    })?;
+    let distance_m = request.distance_m.unwrap_or_else(|| site.default_distance_m(chain));
+    // Checked here so that the message names the option.
+    chain
+        .segment_point(site.segment(), distance_m)
+        .map_err(|e| Error::usage("--sensor-distance-m", e.to_string()))?;
+    let mounting = if request.mounting.trim().eq_ignore_ascii_case("unknown") {
+        Mounting::Unknown
+    } else {
+        Mounting::Known(parse_mounting(request.mounting)?)
+    };
+    let tremor_settings = TremorSettings::new(Definitions::tremorplan());
+    let selection = match request.windows {
+        "all" => WindowSelection::All,
+        "tremor" => {
+            let mut source = open_imu(path, units)?;
+            let result = analyze(source.as_mut(), &tremor_settings, &mut |_| {})?;
+            let tremor = result.windows.iter().filter(|w| w.tremor).count();
+            note(&format!(
+                "{}: {tremor} of {} windows labelled tremor (tremorplan definitions); fitting those",
+                path.display(),
+                result.windows.len()
+            ));
+            if tremor == 0 {
+                return Err(Error::Invalid {
+                    location: Location::file(path.display().to_string()),
+                    message: format!(
+                        "no window of the {} is labelled tremor: nothing to fit (`tremorplan tremor` shows why; \
+                         --windows all fits every sample)",
+                        result.windows.len()
+                    ),
+                });
+            }
+            WindowSelection::tremor(&result.windows, tremor_settings.definitions.window_s)
+        }
+        other => return Err(Error::unknown("--windows", other, ["all", "tremor"], None)),
+    };
+    let mut source = open_imu(path, units)?;
+    let spectrum = sensor_spectrum(
+        source.as_mut(),
+        &tremor_settings.resample,
+        settings.spectral.band,
+        request.resolution_hz,
+        selection,
+    )?;
+    let posture = model.postures[p].clone();
+    let setup = SensorSetup {
+        site,
+        distance_m,
+        mounting,
+    };
+    let (inference, report) = infer_sensor(model, &spectrum, &setup, &posture, settings, request.windows)?;
+    let mut warnings = Vec::new();
+    if let Some(n) = report.mounting.gravity_norm_m_s2 {
+        if (n - STANDARD_GRAVITY).abs() > 0.1 * STANDARD_GRAVITY {
+            warnings.push(format!(
+                "{}: the mean acceleration is {n:.2} m/s², not gravity's 9.81: the sensor was not still on average, \
+                 or its orientation changed between the samples used (the mean of turning vectors is shorter), so \
+                 the direction of gravity (and the mounting fitted to it) is uncertain",
+                path.display()
+            ));
+        }
+    }
+    if let Some(a) = report.mounting.gravity_angle_deg {
+        if a > GRAVITY_TOLERANCE_DEG {
+            warnings.push(format!(
+                "{}: the measured gravity is {a:.0}° from the one posture {} and the mounting given predict: the \
+                 segment was not held as that posture says, or the mounting is not the one given",
+                path.display(),
+                posture.label()
+            ));
+        }
+    }
+    Ok(SensorRun {
+        inference,
+        report,
+        warnings,
+    })
+}

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use tremorplan::Model;
-use tremorplan::cohort::{BodySize, Source};
+use tremorplan::cohort::{BodySize, MomentArmSpread, Source};
 use tremorplan::error::Error;
 use tremorplan::output::OutputDir;
 use tremorplan::plan::run::{self, PlanRun, PopulationRun};
@@ -63,6 +63,23 @@ fn parse(text: &str, path: &Path, files: Vec<(String, String)>) -> tremorplan::R
         files,
         drive_text,
     })
+}
+
+/// Refuses what a dict of JSON values cannot hold as TOML had it: a non-finite number, a date or time.
+fn json_ready(value: &toml::Value) -> PyResult<()> {
+    match value {
+        toml::Value::Float(f) if !f.is_finite() => Err(usage(
+            "spec",
+            format!("holds the number {f}, which has no JSON (and so no dict) form"),
+        )),
+        toml::Value::Datetime(d) => Err(usage(
+            "spec",
+            format!("holds the date or time {d}, which has no JSON (and so no dict) form"),
+        )),
+        toml::Value::Array(items) => items.iter().try_for_each(json_ready),
+        toml::Value::Table(t) => t.values().try_for_each(json_ready),
+        _ => Ok(()),
+    }
 }
 
 /// An intervention spec: the scenario, objective, devices, budgets, flag thresholds and solver settings of
@@ -116,6 +133,15 @@ impl PySpec {
         }
         let text = toml::to_string(&value).map_err(|e| usage("spec", format!("not a TOML document: {e}")))?;
         Self::from_toml(py, text, path, files)
+    }
+
+    /// The spec's TOML document as JSON (the Python layer's `Spec.to_dict`, the inverse of `_from_json`):
+    /// the keys and values of `Spec.text`, integers and floats as TOML types them.
+    fn _to_json(&self) -> PyResult<String> {
+        let value: toml::Value = toml::from_str(&self.data.spec.text)
+            .map_err(|e| to_py(Error::render("the spec as a dict", e.to_string())))?;
+        json_ready(&value)?;
+        serde_json::to_string(&value).map_err(|e| to_py(Error::render("the spec as a dict", e)))
     }
 
     /// Whether every device is given (`value` on every impedance variable, `reductions` on every drive
@@ -316,7 +342,7 @@ impl PyPlan {
 #[pyclass(module = "tremorplan", name = "_Population", frozen)]
 pub struct PyPopulation {
     plan: Py<PyPlan>,
-    settings: (usize, u64, String, String),
+    settings: (usize, u64, String, String, String),
     plan_source: String,
     model_words: String,
     run: Arc<PopulationRun>,
@@ -327,8 +353,8 @@ fn sources(list: &[String]) -> PyResult<Vec<Source>> {
     Source::parse_list(&list.join(",")).map_err(to_py)
 }
 
-/// `population(plan, subjects, seed, sources, body_size)`: the plan on a sampled population (the CLI's
-/// `population SPEC`).
+/// `population(plan, subjects, seed, sources, body_size, moment_arm_spread)`: the plan on a sampled population
+/// (the CLI's `population SPEC`; `moment_arm_spread` its `--moment-arm-spread`, `fitted` or `assumed`).
 #[pyfunction]
 #[pyo3(name = "_population")]
 pub fn population(
@@ -338,14 +364,17 @@ pub fn population(
     seed: u64,
     sources_list: Vec<String>,
     body_size: &str,
+    moment_arm_spread: &str,
 ) -> PyResult<PyPopulation> {
     let body = BodySize::parse(body_size).map_err(to_py)?;
+    let spread = MomentArmSpread::parse(moment_arm_spread).map_err(|e| usage("moment_arm_spread", e.to_string()))?;
     let chosen = sources(&sources_list)?;
     let p = plan.get();
     let (spec, model, plan_run) = (p.spec.clone(), p.model.clone(), p.run.clone());
     let result = py
         .detach(|| {
-            let population = run::population_for(&spec.spec, subjects, seed, chosen, body);
+            let mut population = run::population_for(&spec.spec, subjects, seed, chosen, body);
+            population.moment_arm_spread = spread;
             let nominal = Problem::nominal(&spec.spec, &model)?;
             run::on_population(&nominal, &plan_run.x, &plan_run.scale, &population, &Silent)
         })
@@ -359,7 +388,13 @@ pub fn population(
         plan_source: format!("{}, {how}", spec.spec.path.display()),
         model_words: format!("`{}` ({})", model.name, model.source.label()),
         plan,
-        settings: (subjects, seed, sources_list.join(","), body_size.to_string()),
+        settings: (
+            subjects,
+            seed,
+            sources_list.join(","),
+            body_size.to_string(),
+            moment_arm_spread.to_string(),
+        ),
         run: Arc::new(result),
     })
 }
@@ -387,9 +422,9 @@ impl PyPopulation {
         self.plan.clone_ref(py)
     }
 
-    /// (subjects, seed, sources, body_size) as given.
+    /// (subjects, seed, sources, body_size, moment_arm_spread) as given.
     #[getter]
-    fn settings(&self) -> (usize, u64, String, String) {
+    fn settings(&self) -> (usize, u64, String, String, String) {
         self.settings.clone()
     }
 
@@ -422,9 +457,9 @@ impl PyPopulation {
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         let rebuild = py.import("tremorplan._tremorplan")?.getattr("_population")?;
-        let (n, seed, sources, body) = &self.settings;
+        let (n, seed, sources, body, spread) = &self.settings;
         let list: Vec<String> = sources.split(',').map(String::from).collect();
-        let args = (self.plan.clone_ref(py), *n, *seed, list, body.clone()).into_pyobject(py)?;
+        let args = (self.plan.clone_ref(py), *n, *seed, list, body.clone(), spread.clone()).into_pyobject(py)?;
         PyTuple::new(py, [rebuild, args.into_any()])
     }
 }

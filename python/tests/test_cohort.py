@@ -72,6 +72,15 @@ def test_a_patient_row_is_the_cli_chain(cli, tmp_path):
     for r in plan["devices"][0]["reductions"]:
         assert abs(row[f"onabotulinumtoxinA: {r['muscle']} reduction"] - r["reduction"]) <= 1e-12
     print(f"patient row = the CLI's chain: {expected}")
+    # The moment-arm spread reaches the patient's population: `assumed` is the CLI's --moment-arm-spread assumed.
+    cli("population", tmp_path / "spec.toml", "--model", tmp_path / "model", "--subjects", 80, "--seed", 4,
+        "--moment-arm-spread", "assumed", "--out", tmp_path / "pop-assumed")
+    s = json.loads((tmp_path / "pop-assumed" / "population.json").read_text())["summary"]
+    assumed = cohort.run([patient], SPEC, subjects=80, seed=4, moment_arm_spread="assumed").iloc[0]
+    for k, v in (("benefit_probability", s["benefit"]["p"]),
+                 ("change_median", [q for q in s["change"] if q["level"] == 0.5][0]["value"])):
+        assert abs(assumed[k] - v) <= 1e-12 * max(1.0, abs(v)), (k, assumed[k], v)
+    assert assumed["change_median"] != row["change_median"]
 
 
 @pytest.fixture(scope="module")

@@ -120,6 +120,72 @@ def test_population_sources_and_body_size(cli, tmp_path):
     assert_same_json(pop.to_dict(), json.loads((tmp_path / "cli" / "population.json").read_text()))
 
 
+def test_population_moment_arm_spread_equals_the_cli(cli, cli_error, tmp_path):
+    # Only the moment-arms source varies, so that the two spreads are what differs between the populations.
+    plan = tp.design(DESIGN)
+    outcomes = {}
+    for spread in ("fitted", "assumed"):
+        out = tmp_path / spread
+        cli("population", DESIGN, "--subjects", 40, "--seed", 4, "--sources", "moment-arms",
+            "--moment-arm-spread", spread, "--out", out)
+        pop = tp.population(plan, subjects=40, seed=4, sources="moment-arms", moment_arm_spread=spread)
+        assert_same_json(pop.to_dict(), json.loads((out / "population.json").read_text()))
+        # The setting survives pickling (unpickling samples again).
+        assert pickle.loads(pickle.dumps(pop)).to_json() == pop.to_json()
+        outcomes[spread] = pop.outcomes["change"].to_numpy()
+    # The default is the CLI's default.
+    default = tp.population(plan, subjects=40, seed=4, sources="moment-arms")
+    assert np.array_equal(default.outcomes["change"].to_numpy(), outcomes["fitted"])
+    differ = int(np.sum(outcomes["fitted"] != outcomes["assumed"]))
+    print(f"moment-arm spread: {differ} of 40 subjects' changes differ between fitted and assumed")
+    assert differ == 40
+    message = cli_error("population", DESIGN, "--subjects", 5, "--moment-arm-spread", "guessed")
+    with pytest.raises(tp.TremorplanError) as e:
+        tp.population(plan, subjects=5, moment_arm_spread="guessed")
+    assert str(e.value) == f"moment_arm_spread: {message}"
+    assert "fitted, assumed" in message
+
+
+def _worked_specs():
+    """interventions/*.toml, as paths from the repository's root."""
+    root = Path(__file__).resolve().parents[2]
+    specs = sorted(str(p.relative_to(root)) for p in (root / "interventions").glob("*.toml"))
+    assert len(specs) >= 10, specs
+    return specs
+
+
+def _without_spec_records(d):
+    """plan.json less what records the spec's text (its SHA-256, the text, where it was): a spec rebuilt from a
+    dict has other text for the same content."""
+    d = dict(d)
+    for k in ("spec", "spec_text", "spec_path_absolute"):
+        d.pop(k, None)
+    d["provenance"] = {k: v for k, v in d["provenance"].items() if "spec" not in k}
+    return d
+
+
+@pytest.mark.parametrize("spec_path", _worked_specs())
+def test_spec_to_dict_round_trips(spec_path):
+    spec = tp.Spec.load(spec_path)
+    d = spec.to_dict()
+    # Keys exactly the TOML's: the document as Python's own TOML reader reads it (3.11 and later).
+    try:
+        import tomllib
+    except ImportError:
+        tomllib = None
+    if tomllib is not None:
+        assert d == tomllib.loads(Path(spec_path).read_text(encoding="utf-8-sig"))
+    assert "device" in d and isinstance(d["device"], list)
+    again = tp.Spec.from_dict(d, spec.path, files=spec.files)
+    assert again.to_dict() == d and again.device_names == spec.device_names
+    d["device"][0]["name"] = "changed"  # a fresh dict each call: changing one changes no spec
+    assert spec.to_dict() != d and again.to_dict() != d
+    d = spec.to_dict()
+    run = tp.evaluate if spec.fully_given() else tp.design
+    ours, theirs = run(again).to_dict(), run(spec).to_dict()
+    assert _without_spec_records(ours) == _without_spec_records(theirs)
+
+
 def test_inferred_drive_in_memory_equals_the_file(cli, tmp_path):
     cli("design", INFERRED, "--out", tmp_path / "cli")
     text = Path(INFERRED).read_text()

@@ -217,6 +217,7 @@ class Spec:
     def from_dict(
         cls, spec: Mapping[str, Any], path: PathLike = "<dict>", *, files: Optional[Mapping[str, FileText]] = None
     ) -> Spec: ...
+    def to_dict(self) -> Dict[str, Any]: ...
     @property
     def text(self) -> str: ...
     @property
@@ -288,4 +289,5 @@ def population(
     seed: int = 1,
     sources: Union[str, Sequence[str]] = "all",
     body_size: str = "patient",
+    moment_arm_spread: str = "fitted",
 ) -> Population: ...

@@ -101,6 +101,22 @@ class Spec:
         :attr:`text`."""
         return cls(_native._Spec._from_json(json.dumps(spec, default=_json_default), os.fspath(path), _files(files)))
 
+    def to_dict(self) -> Dict[str, Any]:
+        """The spec's TOML document as dicts, lists, strings, numbers and booleans, keys exactly as in the TOML
+        (``device`` is the list of ``[[device]]`` tables): the inverse of :meth:`from_dict`, so that
+        ``Spec.from_dict(spec.to_dict(), spec.path, files=spec.files)`` is the same spec (it designs the same
+        plan; the path anchors the relative paths it names, such as a ``drive_file``). Integers and floats are
+        as TOML types them; comments and layout are not kept. A fresh dict on every call.
+
+        >>> import tremorplan as tp
+        >>> s = tp.Spec.from_toml('[scenario]\\npostures = [1, 4]\\n[[device]]\\nkind = "damping"\\ndof = "WFE"\\nmax = 0.5\\n')
+        >>> s.to_dict()
+        {'device': [{'dof': 'WFE', 'kind': 'damping', 'max': 0.5}], 'scenario': {'postures': [1, 4]}}
+        >>> tp.Spec.from_dict(s.to_dict()).to_dict() == s.to_dict()
+        True
+        """
+        return json.loads(self._native._to_json())
+
     @property
     def text(self) -> str:
         """The spec's TOML text."""
@@ -443,12 +459,30 @@ def population(
     seed: int = 1,
     sources: Union[str, Sequence[str]] = "all",
     body_size: str = "patient",
+    moment_arm_spread: str = "fitted",
 ) -> Population:
     """Evaluates a plan on ``subjects`` plausible patients sampled from ``seed`` (``tremorplan population``):
     variation ``sources`` (``"all"``, or names among time-constants, body-size, co-contraction, moment-arms,
     peak-forces, impedance, drive), ``body_size`` around a patient model (``patient``) or the US adult
-    population (``general``). A spec is evaluated as given when every device is given, else designed first
-    (on ``model``); a :class:`Plan` is evaluated on its own model. Releases the GIL."""
+    population (``general``). ``moment_arm_spread`` is how the moment-arms source draws (``--moment-arm-spread``):
+    ``"fitted"`` (every moment arm plus its standard uncertainty times a standard-normal draw, from the
+    surface's error bars; on a model without error bars, as ``"assumed"``) or ``"assumed"`` (each muscle's
+    moment arms times a log-normal factor, SD 10 %). A spec is evaluated as given when every device is
+    given, else designed first (on ``model``); a :class:`Plan` is evaluated on its own model. Releases the
+    GIL.
+
+    >>> import tremorplan as tp
+    >>> spec = {"scenario": {"postures": [4], "frequencies": [6.0]},
+    ...         "device": [{"kind": "damping", "dof": "WFE", "max": 0.3, "value": 0.2}]}
+    >>> fitted = tp.population(spec, subjects=40, sources="moment-arms")
+    >>> assumed = tp.population(spec, subjects=40, sources="moment-arms", moment_arm_spread="assumed")
+    >>> bool((fitted.outcomes.change != assumed.outcomes.change).any())
+    True
+    >>> tp.population(spec, subjects=40, moment_arm_spread="guessed")
+    Traceback (most recent call last):
+    ...
+    tremorplan.TremorplanError: moment_arm_spread: unknown moment-arm spread `guessed`; valid moment-arm spreads: fitted, assumed
+    """
     if not isinstance(plan, Plan):
         spec = _spec(plan)
         plan = evaluate(spec, model) if spec.fully_given(model) else design(spec, model)
@@ -456,4 +490,6 @@ def population(
         raise ValueError("a Plan is evaluated on the model it was made on: leave model out")
     if isinstance(sources, str):
         sources = [sources]
-    return Population(_native._population(plan._native, int(subjects), int(seed), list(sources), body_size))
+    return Population(
+        _native._population(plan._native, int(subjects), int(seed), list(sources), body_size, moment_arm_spread)
+    )

@@ -88,6 +88,7 @@ def run_patient(
     seed: int = 1,
     sources: Union[str, Sequence[str]] = "all",
     body_size: str = "patient",
+    moment_arm_spread: str = "fitted",
     infer_options: Optional[Mapping[str, Any]] = None,
     errors: str = "raise",
 ) -> Dict[str, Any]:
@@ -95,7 +96,10 @@ def run_patient(
     ``mass_kg`` and ``sex``, ``recordings`` (a path, a :class:`~tremorplan.Recording`, or a list of them) and
     optional ``posture`` (the posture they were recorded in, one or one per recording) and ``seed`` (of its
     population; default ``seed``). ``spec`` is the spec's TOML document as dicts without a drive: the
-    patient's inferred drive is set (``drive = "inferred"``). Returns the patient's row (:data:`COLUMNS`).
+    patient's inferred drive is set (``drive = "inferred"``). ``subjects``, ``seed``, ``sources``, ``body_size``
+    and ``moment_arm_spread`` are :func:`tremorplan.population`'s; ``infer_options`` are keyword arguments of
+    :func:`tremorplan.infer` (a wearable sensor's ``sensor``, ``mounting``, ... among them). Returns the
+    patient's row (:data:`COLUMNS`).
     ``errors="coerce"`` returns a row with the error's message in ``error`` instead of raising."""
     row: Dict[str, Any] = {c: None for c in COLUMNS}
     row["patient"] = patient["patient"]
@@ -120,7 +124,14 @@ def run_patient(
             plan = tp.design(s, model)
             pseed = patient.get("seed")
             pseed = seed if _missing(pseed) else int(pseed)
-            pop = tp.population(plan, subjects=subjects, seed=pseed, sources=sources, body_size=body_size)
+            pop = tp.population(
+                plan,
+                subjects=subjects,
+                seed=pseed,
+                sources=sources,
+                body_size=body_size,
+                moment_arm_spread=moment_arm_spread,
+            )
         largest = int(np.argmax(inference.amplitude_mvc))
         headline = plan.tremor
         summary = pop.summary
@@ -184,6 +195,7 @@ def run(
     seed: int = 1,
     sources: Union[str, Sequence[str]] = "all",
     body_size: str = "patient",
+    moment_arm_spread: str = "fitted",
     infer_options: Optional[Mapping[str, Any]] = None,
     errors: str = "raise",
 ):
@@ -191,7 +203,9 @@ def run(
     DataFrame, one row per patient in the table's order (:data:`COLUMNS`, then the plan's variables, then
     ``error``). ``client``: ``None`` runs serially in this process; a ``distributed.Client`` or a scheduler
     address maps the patients over that cluster (one task per patient). The result is identical either way.
-    ``errors="coerce"`` keeps going past a patient whose step fails (its ``error`` says why)."""
+    ``errors="coerce"`` keeps going past a patient whose step fails (its ``error`` says why). The population
+    options (``subjects``, ``seed``, ``sources``, ``body_size``, ``moment_arm_spread``) and ``infer_options``
+    are :func:`run_patient`'s."""
     if errors not in ("raise", "coerce"):
         raise ValueError(f"errors must be 'raise' or 'coerce', not {errors!r}")
     if hasattr(patients, "to_dict"):
@@ -199,7 +213,13 @@ def run(
     else:
         records = [dict(p) for p in patients]
     kwargs = dict(
-        subjects=subjects, seed=seed, sources=sources, body_size=body_size, infer_options=infer_options, errors=errors
+        subjects=subjects,
+        seed=seed,
+        sources=sources,
+        body_size=body_size,
+        moment_arm_spread=moment_arm_spread,
+        infer_options=infer_options,
+        errors=errors,
     )
     if client is None:
         rows = [run_patient(p, spec, **kwargs) for p in records]

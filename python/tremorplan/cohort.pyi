@@ -16,6 +16,7 @@ def run_patient(
     seed: int = 1,
     sources: Union[str, Sequence[str]] = "all",
     body_size: str = "patient",
+    moment_arm_spread: str = "fitted",
     infer_options: Optional[Mapping[str, Any]] = None,
     errors: str = "raise",
 ) -> Dict[str, Any]: ...
@@ -28,6 +29,7 @@ def run(
     seed: int = 1,
     sources: Union[str, Sequence[str]] = "all",
     body_size: str = "patient",
+    moment_arm_spread: str = "fitted",
     infer_options: Optional[Mapping[str, Any]] = None,
     errors: str = "raise",
 ) -> pandas.DataFrame: ...

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tremorplan::error::Error;
 use tremorplan::inference::posture::{PostureChoice, operating_posture, posture_mismatches};
+use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
 use tremorplan::inference::warnings::{POSTURE_TOLERANCE_RAD, implausible_drive, posture_far};
 use tremorplan::inference::{InferenceSettings, Observation, Prior, infer as run_infer};
 use tremorplan::recording::spectrum::{Band, Resolution, TremorOutcome, analyze};
@@ -21,10 +22,102 @@ enum Input {
     Read(Read),
 }
 
+/// The wearable-sensor options of `tremorplan.infer`, as given (`site` `None`: joint-angle recordings).
+#[derive(Debug, Clone, FromPyObject)]
+#[pyo3(from_item_all)]
+pub struct SensorOptions {
+    site: Option<String>,
+    distance_m: Option<f64>,
+    mounting: String,
+    windows: String,
+    gyro_units: Option<String>,
+    acc_units: Option<String>,
+}
+
+/// The library's CLI option names in a sensor fit's usage errors, and the Python parameters they are.
+const SENSOR_PARAMETERS: [(&str, &str); 8] = [
+    ("--sensor", "sensor"),
+    ("--posture", "postures"),
+    ("--sensor-distance-m", "sensor_distance_m"),
+    ("--mounting", "mounting"),
+    ("--gyro-units", "gyro_units"),
+    ("--acc-units", "acc_units"),
+    ("--resolution", "resolution_hz"),
+    ("--model", "model"),
+];
+
+/// A sensor fit's error with the Python parameter named where the library names the CLI's option.
+fn sensor_error(e: Error) -> PyErr {
+    match e {
+        Error::Usage { option, message } => match SENSOR_PARAMETERS.iter().find(|(cli, _)| *cli == option) {
+            Some((_, parameter)) => usage(parameter, message),
+            None => to_py(Error::usage(option, message)),
+        },
+        Error::UnknownName {
+            kind: "--windows",
+            name,
+            valid,
+            location: None,
+        } => usage("windows", format!("unknown sample selection `{name}`; valid: {valid}")),
+        e => to_py(e),
+    }
+}
+
+/// Fits one wearable-sensor recording as `tremorplan infer --sensor` does (the library's
+/// [`infer_sensor_recording`]): (inference, warnings, sources, drive.csv, the sensor's report as JSON).
+fn infer_sensor_file(
+    py: Python<'_>,
+    model: &PyModel,
+    inputs: Vec<Input>,
+    posture: Option<usize>,
+    settings: &InferenceSettings,
+    options: &SensorOptions,
+    resolution_hz: f64,
+) -> PyResult<Inferred> {
+    let mut paths = Vec::with_capacity(inputs.len());
+    for input in inputs {
+        match input {
+            Input::Path(p) => paths.push(p),
+            Input::Read(_) => {
+                return Err(usage(
+                    "recordings",
+                    "a wearable-sensor recording is read from its file (an IMU CSV, or a TSDF recording's metadata or folder), not a Recording",
+                ));
+            }
+        }
+    }
+    let m = model.inner.clone();
+    let site = options.site.as_deref().unwrap_or_default();
+    let request = SensorRequest {
+        site,
+        distance_m: options.distance_m,
+        mounting: &options.mounting,
+        windows: &options.windows,
+        gyro_units: options.gyro_units.as_deref(),
+        acc_units: options.acc_units.as_deref(),
+        resolution_hz,
+    };
+    let run = py
+        .detach(|| infer_sensor_recording(&m, &paths, &request, posture, settings, &mut |_| {}))
+        .map_err(sensor_error)?;
+    let mut warnings = run.warnings;
+    warnings.extend(implausible_drive(&run.inference));
+    let json = serde_json::to_string(&run.inference).map_err(|e| to_py(Error::render("inference", e)))?;
+    let report = serde_json::to_string(&run.report).map_err(|e| to_py(Error::render("sensor", e)))?;
+    let csv = tremorplan::inference::drive_file::drive_csv(&run.inference);
+    let sources = paths.iter().map(|p| p.display().to_string()).collect();
+    Ok((json, warnings, sources, csv, Some(report)))
+}
+
+/// What `_infer` returns: fit.json's `inference` as JSON, the warnings, the recordings' sources, drive.csv's
+/// text and, for a sensor recording, fit.json's `sensor` as JSON.
+type Inferred = (String, Vec<String>, Vec<String>, String, Option<String>);
+
 /// Infers the drive; see `tremorplan.infer`. Returns the inference as JSON (the `inference` object of the
-/// CLI's fit.json), the run's warnings, the recordings' sources and drive.csv's text.
+/// CLI's fit.json), the run's warnings, the recordings' sources, drive.csv's text and (a wearable-sensor
+/// recording) the `sensor` object of fit.json.
 #[pyfunction]
-#[pyo3(name = "_infer", signature = (model, recordings, postures, band, resolution_hz, units, trust_units, prior, confidence))]
+#[pyo3(name = "_infer", signature = (model, recordings, postures, band, resolution_hz, units, trust_units, prior, confidence, sensor))]
 #[allow(clippy::too_many_arguments)]
 pub fn infer(
     py: Python<'_>,
@@ -37,7 +130,8 @@ pub fn infer(
     trust_units: bool,
     prior: &str,
     confidence: f64,
-) -> PyResult<(String, Vec<String>, Vec<String>, String)> {
+    sensor: SensorOptions,
+) -> PyResult<Inferred> {
     let m = model.inner.clone();
     let n = recordings.len();
     if n == 0 {
@@ -83,6 +177,23 @@ pub fn infer(
     settings.prior = Prior::parse(prior).map_err(|e| usage("prior", e.to_string()))?;
     settings.confidence = confidence;
     settings.validate().map_err(to_py)?;
+    if sensor.site.is_some() {
+        return infer_sensor_file(py, model, inputs, chosen[0], &settings, &sensor, resolution_hz);
+    }
+    for (given, parameter) in [
+        (sensor.distance_m.is_some(), "sensor_distance_m"),
+        (sensor.mounting != "unknown", "mounting"),
+        (sensor.windows != "all", "windows"),
+        (sensor.gyro_units.is_some(), "gyro_units"),
+        (sensor.acc_units.is_some(), "acc_units"),
+    ] {
+        if given {
+            return Err(usage(
+                parameter,
+                "applies to a wearable-sensor recording: give sensor (forearm or hand) too",
+            ));
+        }
+    }
     let unit = angle_unit(units)?;
     let check = unit_check(trust_units);
     let outcome = py.detach(move || -> tremorplan::Result<Result<_, String>> {
@@ -139,7 +250,7 @@ pub fn infer(
         warnings.extend(implausible_drive(&inference));
         let json = serde_json::to_string(&inference).map_err(|e| Error::render("inference", e))?;
         let csv = tremorplan::inference::drive_file::drive_csv(&inference);
-        Ok(Ok((json, warnings, sources, csv)))
+        Ok(Ok((json, warnings, sources, csv, None)))
     });
     match outcome.map_err(to_py)? {
         Ok(done) => Ok(done),

@@ -131,3 +131,112 @@ def test_bad_settings(repo, kwargs, message):
     with pytest.raises(tp.TremorplanError) as e:
         tp.infer(repo / RECORDING, **kwargs)
     assert str(e.value) == message
+
+
+@pytest.fixture(scope="module")
+def watch(cli, tmp_path_factory):
+    """A SYNTHETIC watch recording (PT 0.1 MVC, posture 4, mounting a quarter turn about z, jittered time
+    stamps; as tests/it/sensor_cli.rs makes it) and the CLI's fit of it with the mounting unknown."""
+    dir = tmp_path_factory.mktemp("watch")
+    csv = dir / "watch.csv"
+    cli("simulate", "--muscles", "PT=0.1", "--posture", 4, "--snr-db", 30, "--duration-s", 40, "--sensor", "forearm",
+        "--mounting", "-y,+x,+z", "--jitter", "watch", "-o", csv)
+    out = dir / "infer"
+    cli("infer", csv, "--sensor", "forearm", "--posture", 4, "--band", "4:10", "--out", out)
+    return csv, out
+
+
+def test_a_watch_recording_equals_the_cli(watch, repo):
+    csv, out = watch
+    fit = tp.infer(csv, sensor="watch", postures=4, band=(4, 10))  # `watch`: the CLI's alias of forearm
+    fit_json = json.loads((out / "fit.json").read_text())
+    assert_close_json(fit.to_dict(), fit_json["inference"])
+    assert_close_json(fit.sensor, fit_json["sensor"], "sensor")
+    assert list(fit.warnings) == fit_json["warnings"]
+    assert fit.sources == (str(csv),)
+    assert_same_table(fit.to_pandas(), read_cli_csv(out / "drive.csv"), DRIVE_NUMERIC)
+    assert fit.sensor["identifiability"]["invisible"] == ["WFE", "WRUD"]
+    print(f"watch: fit.json's inference and sensor equal the CLI's; mounting {fit.sensor['mounting']}")
+    # A joint-angle recording has no sensor record.
+    assert tp.infer(repo / RECORDING).sensor is None
+
+
+def test_a_watch_recording_with_its_mounting_given(cli, watch, tmp_path):
+    csv, _ = watch
+    out = tmp_path / "known"
+    cli("infer", csv, "--sensor", "forearm", "--posture", 4, "--band", "4:10", "--mounting", "-y,+x,+z",
+        "--gyro-units", "rad/s", "--acc-units", "m/s2", "--out", out)
+    fit = tp.infer([csv], sensor="forearm", postures=[4], band=(4, 10), mounting="-y,+x,+z", gyro_units="rad/s",
+                   acc_units="m/s2")
+    fit_json = json.loads((out / "fit.json").read_text())
+    assert_close_json(fit.to_dict(), fit_json["inference"])
+    assert_close_json(fit.sensor, fit_json["sensor"], "sensor")
+    assert fit.sensor["mounting"]["given"] is True
+
+
+@pytest.fixture(scope="module")
+def gyro_only(tmp_path_factory):
+    path = tmp_path_factory.mktemp("gyro") / "gyro.csv"
+    t = np.arange(3000) / 100
+    rows = "".join(f"{x},{0.3 * np.sin(2 * np.pi * 5 * x)},0,0\n" for x in t)
+    path.write_text("time_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s\n" + rows)
+    return path
+
+
+# (Python keyword arguments, the CLI's arguments, the CLI's option named in its message, the Python parameter)
+BAD_SENSOR = [
+    ({"sensor": "ankle", "postures": 4}, ["--sensor", "ankle", "--posture", 4], "--sensor", "sensor"),
+    ({"sensor": "forearm"}, ["--sensor", "forearm"], "--posture", "postures"),
+    ({"sensor": "forearm", "postures": 4}, ["--sensor", "forearm", "--posture", 4], "--mounting", "mounting"),
+    ({"sensor": "forearm", "postures": 4, "mounting": "+x,+x,+z"},
+     ["--sensor", "forearm", "--posture", 4, "--mounting", "+x,+x,+z"], "--mounting", "mounting"),
+    ({"sensor": "forearm", "postures": 4, "sensor_distance_m": 0.9},
+     ["--sensor", "forearm", "--posture", 4, "--sensor-distance-m", 0.9], "--sensor-distance-m", "sensor_distance_m"),
+    ({"sensor": "hand", "postures": 4, "gyro_units": "rpm"},
+     ["--sensor", "hand", "--posture", 4, "--gyro-units", "rpm"], None, None),
+]
+
+
+@pytest.mark.parametrize("kwargs, args, option, parameter", BAD_SENSOR)
+def test_bad_sensor_input_carries_the_clis_message(cli_error, gyro_only, tmp_path, kwargs, args, option, parameter):
+    message = cli_error("infer", gyro_only, *args, "--out", tmp_path / "out")
+    with pytest.raises(tp.TremorplanError) as e:
+        tp.infer(gyro_only, **kwargs)
+    if option is None:
+        assert str(e.value) == message
+    else:
+        assert message.startswith(f"{option}: ")
+        assert str(e.value) == f"{parameter}: {message[len(option) + 2:]}"
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_sensor_input_without_a_cli_twin(cli, cli_error, gyro_only, tmp_path, repo):
+    # A recording without a gyroscope: the reader's message, as the CLI's.
+    no_gyro = tmp_path / "acc.csv"
+    no_gyro.write_text("time_s,acc_x_g,acc_y_g,acc_z_g\n0,0,1,0\n0.01,0,1,0\n")
+    message = cli_error("infer", no_gyro, "--sensor", "forearm", "--posture", 4, "--out", tmp_path / "out")
+    with pytest.raises(tp.TremorplanError) as e:
+        tp.infer(no_gyro, sensor="forearm", postures=4)
+    assert str(e.value) == message and "gyro" in message
+    # Two recordings: one sensor recording at a time.
+    message = cli_error("infer", gyro_only, gyro_only, "--sensor", "forearm", "--posture", 4, "--out", tmp_path / "out")
+    with pytest.raises(tp.TremorplanError) as e:
+        tp.infer([gyro_only, gyro_only], sensor="forearm", postures=4)
+    assert str(e.value) == "sensor: " + message[len("--sensor: "):]
+    # The selection of samples: the valid ones listed.
+    with pytest.raises(tp.TremorplanError) as e:
+        tp.infer(gyro_only, sensor="forearm", postures=4, mounting="+x,+y,+z", windows="some")
+    assert str(e.value) == "windows: unknown sample selection `some`; valid: all, tremor"
+    # A Recording (joint angles in memory) is not a sensor's file.
+    with pytest.raises(tp.TremorplanError, match="^recordings: a wearable-sensor recording is read from its file"):
+        tp.infer(tp.read_recording(repo / RECORDING), sensor="forearm", postures=4)
+    # Sensor options without a sensor, as the CLI refuses them (`requires = "sensor"`).
+    for kwargs in ({"mounting": "+x,+y,+z"}, {"windows": "tremor"}, {"sensor_distance_m": 0.1}, {"gyro_units": "deg/s"},
+                   {"acc_units": "g"}):
+        (parameter,) = kwargs
+        with pytest.raises(tp.TremorplanError) as e:
+            tp.infer(repo / RECORDING, **kwargs)
+        assert str(e.value) == f"{parameter}: applies to a wearable-sensor recording: give sensor (forearm or hand) too"
+        p = cli("infer", repo / RECORDING, f"--{parameter.replace('_', '-')}", kwargs[parameter], "--out", tmp_path / "o",
+                check=False)
+        assert p.returncode == 2 and "--sensor" in p.stderr, p.stderr

@@ -431,7 +431,9 @@ class Inference:
     Arrays (50,) in model order: ``amplitude_mvc``, ``amplitude_min_mvc``, ``amplitude_max_mvc``,
     ``power_share`` (float64), ``bounded`` (bool); ``group_index`` gives each muscle's index into ``groups``
     (or ``None``). ``groups`` and ``antagonists`` are lists of dicts, ``recordings`` each recording's fit (as
-    fit.json). ``to_pandas()`` is drive.csv; ``to_json()`` is fit.json's ``inference`` object.
+    fit.json). ``to_pandas()`` is drive.csv; ``to_json()`` is fit.json's ``inference`` object. ``sensor`` is
+    fit.json's ``sensor`` object for a wearable-sensor recording (placement, mounting, samples used, what the
+    sensor can and cannot identify), ``None`` for joint angles.
     """
 
     muscles: Tuple[str, ...]
@@ -453,6 +455,7 @@ class Inference:
     sources: Tuple[str, ...]
     _json: str
     _drive_csv: str = ""
+    sensor: Optional[Dict[str, Any]] = None
 
     def to_json(self) -> str:
         """The whole inference as JSON (fit.json's ``inference``), numbers exact."""
@@ -503,6 +506,12 @@ def infer(
     trust_units: bool = False,
     prior: str = "none",
     confidence: float = 0.99,
+    sensor: Optional[str] = None,
+    sensor_distance_m: Optional[float] = None,
+    mounting: str = "unknown",
+    windows: str = "all",
+    gyro_units: Optional[str] = None,
+    acc_units: Optional[str] = None,
 ) -> Inference:
     """Infers the muscle drive that could cause the recorded tremor, with intervals (``tremorplan infer``).
 
@@ -513,12 +522,40 @@ def infer(
     (none, ridge, sparse), ``confidence`` of each interval. The CLI's warnings are issued as
     ``UserWarning`` and kept in ``Inference.warnings``; a recording without tremor raises
     :class:`NoTremorError`.
+
+    A wearable sensor's recording (``infer --sensor``): one file, an IMU CSV (``time_s,gyro_x,...[,acc_x,...]``)
+    or a TSDF recording (its metadata or folder), with ``sensor`` its site, ``forearm`` (a watch; aliases
+    ``watch``, ``wrist``) or ``hand`` (``glove``, ``ring``), and ``postures`` the one posture the patient held
+    (required). ``sensor_distance_m``: its distance from the segment's proximal joint centre (default: a watch
+    0.02 m proximal to the wrist, a hand sensor mid-hand); ``mounting``: its axes in the segment's frame as three
+    signed axes (``"+x,+y,+z"``), or ``"unknown"`` (gravity fixes two angles, the fit profiles the third);
+    ``windows``: ``"all"`` samples or only the ``"tremor"`` windows; ``gyro_units`` (deg/s, rad/s) and
+    ``acc_units`` (g, m/s2) of a CSV whose header does not state them. :attr:`Inference.sensor` is then
+    fit.json's ``sensor``. These options without ``sensor`` are an error, as on the command line.
+
+    >>> import tremorplan as tp
+    >>> fit = tp.infer("watch.csv", sensor="watch", postures=4, band=(4, 10))  # doctest: +SKIP
+    >>> fit.sensor["identifiability"]["invisible"]  # doctest: +SKIP
+    ['WFE', 'WRUD']
+    >>> tp.infer("watch.csv", sensor="ankle", postures=4)
+    Traceback (most recent call last):
+    ...
+    tremorplan.TremorplanError: sensor: unknown sensor site `ankle`; valid sensor sites: forearm, hand, watch, wrist, glove, ring
     """
     if isinstance(recordings, (str, os.PathLike, Recording, TremorSummary)):
         recordings = [recordings]
     items = [r._to_native() if isinstance(r, (Recording, TremorSummary)) else os.fspath(r) for r in recordings]
-    text, notes, sources, drive_csv = _native._infer(
-        _model(model), items, postures, (float(band[0]), float(band[1])), resolution_hz, units, trust_units, prior, confidence
+    sensor_options = {
+        "site": sensor,
+        "distance_m": None if sensor_distance_m is None else float(sensor_distance_m),
+        "mounting": mounting,
+        "windows": windows,
+        "gyro_units": gyro_units,
+        "acc_units": acc_units,
+    }
+    band_hz = (float(band[0]), float(band[1]))
+    text, notes, sources, drive_csv, sensor_json = _native._infer(
+        _model(model), items, postures, band_hz, resolution_hz, units, trust_units, prior, confidence, sensor_options
     )
     for w in notes:
         warnings.warn(w, UserWarning, stacklevel=2)
@@ -544,6 +581,7 @@ def infer(
         sources=tuple(sources),
         _json=text,
         _drive_csv=drive_csv,
+        sensor=None if sensor_json is None else json.loads(sensor_json),
     )
 
 

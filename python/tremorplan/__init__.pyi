@@ -170,6 +170,7 @@ class Inference:
     prior: str
     warnings: Tuple[str, ...]
     sources: Tuple[str, ...]
+    sensor: Optional[Dict[str, Any]]
     def to_json(self) -> str: ...
     def to_dict(self) -> Dict[str, Any]: ...
     def to_pandas(self) -> pandas.DataFrame: ...
@@ -186,6 +187,12 @@ def infer(
     trust_units: bool = False,
     prior: str = "none",
     confidence: float = 0.99,
+    sensor: Optional[str] = None,
+    sensor_distance_m: Optional[float] = None,
+    mounting: str = "unknown",
+    windows: str = "all",
+    gyro_units: Optional[str] = None,
+    acc_units: Optional[str] = None,
 ) -> Inference: ...
 
 def simulate(

@@ -20,7 +20,8 @@ use crate::recording::imu::{CsvUnits, STANDARD_GRAVITY};
 use crate::recording::tsdf::open_imu;
 use crate::tremor::{Definitions, TremorSettings, analyze};
 
-/// The sensor options of a fit, as given (the command line's strings).
+/// The sensor options of a fit, as given (the command line's strings); [`infer_sensor_recording`] checks them
+/// and shows one built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorRequest<'a> {
     /// The site: `forearm` (aliases `watch`, `wrist`) or `hand` (`glove`, `ring`).
@@ -52,8 +53,9 @@ pub struct SensorRun {
 }
 
 /// Fits one sensor recording (`recordings` must be exactly one: a TSDF recording, its metadata or folder, or an
-/// IMU CSV) held in the tabulated posture `posture` (required: a sensor records no joint angles). `note` is
-/// told what was done as it is done, for a console (how many windows were labelled tremor); not warnings.
+/// IMU CSV) held in the posture `posture` (an index into `model.postures`; required: a sensor records no joint
+/// angles). `note` is told what was done as it is done, for a console (how many windows were labelled tremor);
+/// not warnings.
 ///
 /// ```no_run
 /// use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
@@ -93,6 +95,7 @@ pub struct SensorRun {
 /// assert!(e.starts_with("--sensor: unknown sensor site `ankle`"), "{e}");
 /// request.site = "watch";
 /// assert!(run(&request, None).unwrap_err().to_string().starts_with("--posture: "));
+/// assert!(run(&request, Some(999)).unwrap_err().to_string().contains("out of range"));
 /// request.distance_m = Some(0.9);
 /// assert!(run(&request, Some(3)).unwrap_err().to_string().starts_with("--sensor-distance-m: "));
 /// ```
@@ -119,6 +122,15 @@ pub fn infer_sensor_recording(
             format!(
                 "{}: a sensor recording has no joint angles; give the posture the patient held (name or number)",
                 path.display()
+            ),
+        ));
+    };
+    let Some(held) = model.postures.get(p) else {
+        return Err(Error::usage(
+            "--posture",
+            format!(
+                "posture index {p} is out of range: the model has {} postures",
+                model.postures.len()
             ),
         ));
     };
@@ -172,7 +184,7 @@ pub fn infer_sensor_recording(
         request.resolution_hz,
         selection,
     )?;
-    let posture = model.postures[p].clone();
+    let posture = held.clone();
     let setup = SensorSetup {
         site,
         distance_m,

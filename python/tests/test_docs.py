@@ -23,7 +23,7 @@ def test_every_public_name_is_documented():
     for name in ("load", "new_patient", "posture", "export", "name", "postures", "posture_names"):
         assert (getattr(tp.Model, name).__doc__ or "").strip(), name
     for cls, names in (
-        (tp.Spec, ("load", "from_toml", "from_dict", "text", "files", "device_names", "fully_given")),
+        (tp.Spec, ("load", "from_toml", "from_dict", "to_dict", "text", "files", "device_names", "fully_given")),
         (tp.Plan, ("to_json", "write", "devices", "variables", "reductions", "before_after", "flags", "tremor")),
         (tp.Population, ("to_json", "write", "summary", "outcomes")),
     ):

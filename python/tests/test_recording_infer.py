@@ -240,3 +240,15 @@ def test_bad_sensor_input_without_a_cli_twin(cli, cli_error, gyro_only, tmp_path
         p = cli("infer", repo / RECORDING, f"--{parameter.replace('_', '-')}", kwargs[parameter], "--out", tmp_path / "o",
                 check=False)
         assert p.returncode == 2 and "--sensor" in p.stderr, p.stderr
+
+
+def test_a_watch_recordings_tremor_windows_equal_the_cli(cli, watch, tmp_path):
+    csv, _ = watch
+    out = tmp_path / "tremor"
+    p = cli("infer", csv, "--sensor", "forearm", "--posture", 4, "--windows", "tremor", "--out", out)
+    assert "windows labelled tremor" in p.stderr
+    fit = tp.infer(csv, sensor="forearm", postures=4, windows="tremor")
+    fit_json = json.loads((out / "fit.json").read_text())
+    assert_close_json(fit.to_dict(), fit_json["inference"])
+    assert_close_json(fit.sensor, fit_json["sensor"], "sensor")
+    assert fit.sensor["windows"] == "tremor"

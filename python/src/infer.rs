@@ -35,8 +35,9 @@ pub struct SensorOptions {
 }
 
 /// The library's CLI option names in a sensor fit's usage errors, and the Python parameters they are.
-const SENSOR_PARAMETERS: [(&str, &str); 8] = [
+const SENSOR_PARAMETERS: [(&str, &str); 9] = [
     ("--sensor", "sensor"),
+    ("--windows", "windows"),
     ("--posture", "postures"),
     ("--sensor-distance-m", "sensor_distance_m"),
     ("--mounting", "mounting"),
@@ -53,12 +54,6 @@ fn sensor_error(e: Error) -> PyErr {
             Some((_, parameter)) => usage(parameter, message),
             None => to_py(Error::usage(option, message)),
         },
-        Error::UnknownName {
-            kind: "--windows",
-            name,
-            valid,
-            location: None,
-        } => usage("windows", format!("unknown sample selection `{name}`; valid: {valid}")),
         e => to_py(e),
     }
 }

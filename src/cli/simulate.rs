@@ -229,7 +229,12 @@ fn write_sensor(
     let jitter = match args.jitter.trim() {
         "none" => Jitter::None,
         "watch" => Jitter::LikeVerilyWatch,
-        other => return Err(Error::unknown("--jitter", other, ["none", "watch"], None)),
+        other => {
+            return Err(Error::usage(
+                "--jitter",
+                format!("unknown time-stamp jitter `{other}`; valid: none, watch"),
+            ));
+        }
     };
     if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
         return Err(Error::usage(

@@ -174,7 +174,12 @@ pub fn infer_sensor_recording(
             }
             WindowSelection::tremor(&result.windows, tremor_settings.definitions.window_s)
         }
-        other => return Err(Error::unknown("--windows", other, ["all", "tremor"], None)),
+        other => {
+            return Err(Error::usage(
+                "--windows",
+                format!("unknown sample selection `{other}`; valid: all, tremor"),
+            ));
+        }
     };
     let mut source = open_imu(path, units)?;
     let spectrum = sensor_spectrum(

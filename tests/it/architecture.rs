@@ -138,7 +138,9 @@ const FOLDER_LAYERS: &[(&str, &[&[&str]])] = &[
             &["inference_html"],
             &["plan_html"],
             &["plan", "validation"],
-            &["reproduce", "schemas"],
+            &["reproduce"],
+            // The JSON Schemas of every JSON output, reproduce's included.
+            &["schemas"],
         ],
     ),
     (

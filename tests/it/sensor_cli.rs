@@ -1,6 +1,7 @@
 //! `infer --sensor` and `simulate --sensor` from the command line: a synthetic watch recording through the
 //! whole path, bad input as typed errors (exit 2), and the worked example on the real PPP watch file.
 
+use std::path::Path;
 use std::process::Command;
 
 use crate::common::{self, SHARED_ABSENT};
@@ -137,6 +138,8 @@ fn bad_sensor_input_is_a_typed_error() {
     let g = gyro_only.to_str().unwrap();
     let out = dir.join("out");
     let out = out.to_str().unwrap();
+    let never = dir.join("never.csv");
+    let never = never.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &[&str])> = vec![
         (
             vec!["infer", g, "--sensor", "ankle", "--posture", "4", "--out", out],
@@ -180,7 +183,7 @@ fn bad_sensor_input_is_a_typed_error() {
                 "--out",
                 out,
             ],
-            &["some", "all", "tremor"],
+            &["--windows: unknown sample selection `some`; valid: all, tremor"],
         ),
         (
             vec![
@@ -210,12 +213,29 @@ fn bad_sensor_input_is_a_typed_error() {
             ],
             &["gyro"],
         ),
+        (
+            vec![
+                "simulate",
+                "--muscles",
+                "PT=0.1",
+                "--posture",
+                "4",
+                "--sensor",
+                "forearm",
+                "--jitter",
+                "often",
+                "-o",
+                never,
+            ],
+            &["--jitter: unknown time-stamp jitter `often`; valid: none, watch"],
+        ),
     ];
     for (args, needles) in cases {
         let o = tremorplan(&args);
         let e = stderr(&o);
         println!("{args:?}: {e}");
         assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(!Path::new(never).exists(), "{args:?}: wrote {never}");
         for n in needles {
             assert!(e.contains(n), "{args:?}: `{n}` not in: {e}");
         }

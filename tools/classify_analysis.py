@@ -359,6 +359,18 @@ def run(args):
         sel[:, [k for k in range(NC) if k not in ks]] = False
         say("held-out calibration, %s: %.1f %% within 2 sigma (%d entries)" % (
             gname, 100 * float((np.abs(eh[sel]) <= 2 * sh[sel]).mean()), int(sel.sum())))
+    # where the tool calls an entry reliable (no flag), and how far OpenSim's two moment arms are apart on the
+    # trustworthy entries: which of the surface's error is its own and which the reference's
+    for gname, ks in GROUPS + (("all", tuple(range(NC))),):
+        sel = okh.copy()
+        sel[:, [k for k in range(NC) if k not in ks]] = False
+        tr = sel & (ch["cls"] == 0)
+        say("held-out, %s: RMS over entries not flagged unreliable %.3f mm (%d, %.1f %% of non-failure entries), "
+            "over trustworthy entries not flagged %.3f mm (%d); on trustworthy entries computeMomentArm - (-dL/dq) "
+            "RMS %.3f mm, surface - (-dL/dq) RMS %.3f mm" % (
+                gname, rms(eh[sel & ~unrel]), int((sel & ~unrel).sum()), 100.0 * (sel & ~unrel).sum() / sel.sum(),
+                rms(eh[tr & ~unrel]), int((tr & ~unrel).sum()), rms((ch["R"] - ch["fd"])[tr]),
+                rms((eh + ch["R"] - ch["fd"])[tr])))
     trust = okh & (ch["cls"] == 0)
     say("held-out, validation residuals vs held-out: RMS over continuous entries validation %.3f mm, held-out "
         "%.3f mm (validation postures were in the final refit)" % (

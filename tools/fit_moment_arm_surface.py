@@ -346,10 +346,12 @@ def design(xl, exps):
     return V, D
 
 
-def fit_piece(xl, L, R, exps, dxdq, length_weight, huber, iterations):
+def fit_piece(xl, L, R, exps, dxdq, length_weight, huber, iterations, tukey=None):
     """Huber-weighted least squares; xl local coordinates (N x n), R moment arms (N x n), dxdq (n,).
 
-    Normal equations in the (well-conditioned) Legendre basis, columns scaled to unit diagonal."""
+    Normal equations in the (well-conditioned) Legendre basis, columns scaled to unit diagonal. ``tukey`` (m,
+    default none; tools/shoulder_refits.py): ``iterations`` more reweightings with Tukey bisquare weights of that
+    scale after the Huber ones."""
     V, D = design(xl, exps)
     n = xl.shape[1]
     for j in range(n):
@@ -357,7 +359,8 @@ def fit_piece(xl, L, R, exps, dxdq, length_weight, huber, iterations):
     w = np.ones(xl.shape[0])
     lw2 = length_weight ** 2
     c = None
-    for _ in range(iterations + 1):
+    total = iterations + 1 + (iterations if tukey else 0)
+    for it in range(total):
         G = lw2 * (V.T @ (V * w[:, None]))
         rhs = lw2 * (V.T @ (w * L))
         for j in range(n):
@@ -367,7 +370,10 @@ def fit_piece(xl, L, R, exps, dxdq, length_weight, huber, iterations):
         scale[scale == 0] = 1.0
         c = np.linalg.solve(G / np.outer(scale, scale), rhs / scale) / scale
         norm = np.sqrt(sum((D[j] @ c - R[:, j]) ** 2 for j in range(n)))
-        w = np.where(norm <= huber, 1.0, huber / np.maximum(norm, 1e-300))
+        if tukey and it >= iterations:
+            w = (1.0 - np.minimum(norm / tukey, 1.0) ** 2) ** 2
+        else:
+            w = np.where(norm <= huber, 1.0, huber / np.maximum(norm, 1e-300))
     return c
 
 

@@ -134,7 +134,7 @@ fn report(label: &str, t: &mut Tally) -> (f64, f64) {
 }
 
 /// Patients per DOF set: `TREMORPLAN_STUDY_PATIENTS` if set (the README's study: 200), else 40 at full size
-/// (`TREMORPLAN_FULL_TESTS=1`, as `.ci/run` runs it) and 5 by default so that `cargo test` stays quick (the
+/// (`TREMORPLAN_FULL_TESTS=1`, as `.ci/run` runs it) and 4 by default so that `cargo test` stays quick (the
 /// smoke patients are the full run's first ones: the seeds are 0, 1, 2, ...).
 fn patients() -> u64 {
     match std::env::var("TREMORPLAN_STUDY_PATIENTS")
@@ -142,7 +142,7 @@ fn patients() -> u64 {
         .and_then(|v| v.parse().ok())
     {
         Some(n) => n,
-        None => common::sized("inference study: patients per DOF set", 40, 5),
+        None => common::sized("inference study: patients per DOF set", 40, 4),
     }
 }
 

@@ -235,7 +235,7 @@ fn the_spectral_robust_designer_reaches_the_terms_designers_optimum_on_both_work
     use tremorplan::plan::impedance::{design_impedance_baseline, design_impedance_with};
     use tremorplan::progress::Silent;
     let model = common::default_model();
-    let subjects = common::sized("robust designs, spectral vs terms", 200, 30);
+    let subjects = common::sized("robust designs, spectral vs terms", 200, 12);
     for (name, aggregate) in [
         ("weighted-forearm-cuff-robust.toml", None),
         ("wrist-stiffness-brace-robust.toml", None),

@@ -373,8 +373,7 @@ pub fn population(
     let (spec, model, plan_run) = (p.spec.clone(), p.model.clone(), p.run.clone());
     let result = py
         .detach(|| {
-            let mut population = run::population_for(&spec.spec, subjects, seed, chosen, body);
-            population.moment_arm_spread = spread;
+            let population = run::population_for(&spec.spec, subjects, seed, chosen, body, spread);
             let nominal = Problem::nominal(&spec.spec, &model)?;
             run::on_population(&nominal, &plan_run.x, &plan_run.scale, &population, &Silent)
         })

@@ -357,8 +357,8 @@ pub fn run(args: PopulationArgs, console: &mut Console) -> Result<Outcome> {
         None => Spec::load(&args.plan)?,
     };
     // An inferred drive: the `drive` source draws within its intervals.
-    let mut population = crate::plan::run::population_for(&spec, args.subjects, args.seed, sources, body_size);
-    population.moment_arm_spread = crate::cohort::MomentArmSpread::parse(&args.moment_arm_spread)?;
+    let spread = crate::cohort::MomentArmSpread::parse(&args.moment_arm_spread)?;
+    let population = crate::plan::run::population_for(&spec, args.subjects, args.seed, sources, body_size, spread);
     let problem = Problem::new(&spec, &model)?;
     // A robust spec is designed over its [population]; every plan is evaluated on the nominal view.
     let nominal_problem = Problem::nominal(&spec, &model)?;

@@ -11,7 +11,7 @@ use super::problem::Problem;
 use super::result::{PlannedDevice, impedance_devices, planned_drive_devices};
 use super::robust::{DesignComparison, PlanOnPopulation, PopulationSummary, SubjectOutcome, summarize};
 use super::spec::Spec;
-use crate::cohort::{BodySize, Population, Source};
+use crate::cohort::{BodySize, MomentArmSpread, Population, Source};
 use crate::dof::Vec50;
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -220,14 +220,14 @@ pub fn evaluate(spec: &Spec, model: &Model) -> Result<PlanRun> {
 }
 
 /// The population `tremorplan population` samples for a spec: `subjects` from `seed`, the variation
-/// `sources`, body size around a patient model or the general population, and (an inferred drive) the drive
-/// drawn within the spec's intervals.
+/// `sources`, body size around a patient model or the general population, how the moment-arms source draws
+/// (`--moment-arm-spread`), and (an inferred drive) the drive drawn within the spec's intervals.
 ///
 /// ```
-/// use tremorplan::cohort::{BodySize, Source};
+/// use tremorplan::cohort::{BodySize, MomentArmSpread, Source};
 /// let spec = tremorplan::plan::Spec::parse("", "a.toml".as_ref()).unwrap();
-/// let p = tremorplan::plan::run::population_for(&spec, 100, 7, Source::ALL.to_vec(), BodySize::Patient);
-/// assert_eq!((p.subjects, p.seed), (100, 7));
+/// let p = tremorplan::plan::run::population_for(&spec, 100, 7, Source::ALL.to_vec(), BodySize::Patient, MomentArmSpread::Assumed);
+/// assert_eq!((p.subjects, p.seed, p.moment_arm_spread), (100, 7, MomentArmSpread::Assumed));
 /// ```
 pub fn population_for(
     spec: &Spec,
@@ -235,6 +235,7 @@ pub fn population_for(
     seed: u64,
     sources: Vec<Source>,
     body_size: BodySize,
+    moment_arm_spread: MomentArmSpread,
 ) -> Population {
     Population {
         subjects,
@@ -242,7 +243,7 @@ pub fn population_for(
         sources,
         drive_intervals: None,
         body_size,
-        moment_arm_spread: Default::default(),
+        moment_arm_spread,
     }
     .with_drive_intervals(spec.scenario.drive.intervals())
 }
@@ -269,7 +270,7 @@ pub struct PopulationRun {
 /// let spec = Spec::parse("[scenario]\npostures = [1]\nfrequencies = [6.0]\n[[device]]\nkind = \"damping\"\ndof = \"WFE\"\nmax = 0.2\nvalue = 0.1\n",
 ///     "doc.toml".as_ref()).unwrap();
 /// let plan = run::evaluate(&spec, &model).unwrap();
-/// let population = run::population_for(&spec, 20, 1, Source::ALL.to_vec(), BodySize::Patient);
+/// let population = run::population_for(&spec, 20, 1, Source::ALL.to_vec(), BodySize::Patient, Default::default());
 /// let problem = tremorplan::plan::Problem::nominal(&spec, &model).unwrap();
 /// let r = run::on_population(&problem, &plan.x, &plan.scale, &population, &tremorplan::progress::Silent).unwrap();
 /// assert_eq!(r.outcomes.len(), 20);

@@ -270,7 +270,7 @@ pub fn write_plan<S: Serialize>(folder: &mut OutputDir, outputs: PlanOutputs<S>)
 /// let plan = run::evaluate(&spec, &model).unwrap();
 /// let nominal = Problem::nominal(&spec, &model).unwrap();
 /// let population = run::population_for(&spec, 20, 1, tremorplan::cohort::Source::parse_list("all").unwrap(),
-///     tremorplan::cohort::BodySize::General);
+///     tremorplan::cohort::BodySize::General, Default::default());
 /// let on = run::on_population(&nominal, &plan.x, &plan.scale, &population, &tremorplan::progress::Silent).unwrap();
 /// let outputs = tremorplan::report::population::PopulationOutputs { provenance: tremorplan::report::Provenance::of(&model),
 ///     plan_source: "cuff.toml".into(), devices: &plan.devices, model_words: "default".into(),

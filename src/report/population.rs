@@ -203,7 +203,7 @@ fn rise_chart(title: &str, rows: &[OutputSummary]) -> Result<String> {
 ///     "doc.toml".as_ref()).unwrap();
 /// let plan = run::evaluate(&spec, &model).unwrap();
 /// let problem = Problem::nominal(&spec, &model).unwrap();
-/// let population = run::population_for(&spec, 10, 1, Source::ALL.to_vec(), BodySize::Patient);
+/// let population = run::population_for(&spec, 10, 1, Source::ALL.to_vec(), BodySize::Patient, Default::default());
 /// let r = run::on_population(&problem, &plan.x, &plan.scale, &population, &tremorplan::progress::Silent).unwrap();
 /// let o = PopulationOutputs {
 ///     provenance: Provenance::of(&model),

@@ -223,6 +223,14 @@ def pieces_of(active, ranges, grid=None):
     return boxes
 
 
+def valid_samples(data, m, spanned, wrap_failure_m):
+    """Which samples of muscle ``m`` count (step 4): ``data`` = (L, L without wrapping, moment arms N x 7 x 50),
+    every value finite and the wrapped path at most ``wrap_failure_m`` longer than the unwrapped one."""
+    L, N, R = data
+    ok = np.isfinite(L[:, m]) & np.isfinite(N[:, m]) & np.isfinite(R[:, spanned, m]).all(1)
+    return ok & (np.nan_to_num(L[:, m] - N[:, m], nan=np.inf) <= wrap_failure_m)
+
+
 # ----------------------------------------------------------------------------------------------
 # sampling (worker processes)
 
@@ -649,9 +657,7 @@ def main(argv=None):
     thr = args.wrap_failure_mm * 1e-3
 
     def valid(d, m):
-        L, N, R = d
-        ok = np.isfinite(L[:, m]) & np.isfinite(N[:, m]) & np.isfinite(R[:, spans[m], m]).all(1)
-        return ok & (np.nan_to_num(L[:, m] - N[:, m], nan=np.inf) <= thr)
+        return valid_samples(d, m, spans[m], thr)
 
     # spanning check on the held-out postures with all moment arms
     n_full = min(100, args.heldout)

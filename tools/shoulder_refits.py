@@ -39,6 +39,7 @@ import generate_moment_arms as gen  # noqa: E402
 
 COUNTS = (16000, 4000, 3000)
 TUKEY_MM = 4.0
+WRAP_FAILURE_MM = 75.0   # the fitter's default --wrap-failure-mm
 
 
 def read_classes(path, spans):
@@ -109,9 +110,7 @@ def main():
     only = a.muscles.split(",") if a.muscles else None
 
     def valid(d, m):
-        L, N, R = d
-        ok = np.isfinite(L[:, m]) & np.isfinite(N[:, m]) & np.isfinite(R[:, spans[m], m]).all(1)
-        return ok & (np.nan_to_num(L[:, m] - N[:, m], nan=np.inf) <= 0.075)
+        return fit.valid_samples(d, m, spans[m], WRAP_FAILURE_MM * 1e-3)
 
     total = np.zeros(4)
     for m, name in enumerate(fit.MUSCLES):

@@ -130,6 +130,19 @@ pub enum BodySize {
 }
 
 impl BodySize {
+    /// The word for it (`--body-size`, the spec's `body_size`).
+    ///
+    /// ```
+    /// use tremorplan::cohort::BodySize;
+    /// assert_eq!(BodySize::parse(BodySize::General.name()).unwrap(), BodySize::General);
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            BodySize::Patient => "patient",
+            BodySize::General => "general",
+        }
+    }
+
     /// Parses `patient` or `general`; the error lists both.
     ///
     /// ```
@@ -159,6 +172,19 @@ pub enum MomentArmSpread {
 }
 
 impl MomentArmSpread {
+    /// The word for it (`--moment-arm-spread`, the spec's `moment_arm_spread`).
+    ///
+    /// ```
+    /// use tremorplan::cohort::MomentArmSpread;
+    /// assert_eq!(MomentArmSpread::Assumed.name(), "assumed");
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            MomentArmSpread::Fitted => "fitted",
+            MomentArmSpread::Assumed => "assumed",
+        }
+    }
+
     /// Parses `fitted` or `assumed`; the error lists both.
     ///
     /// ```

@@ -249,6 +249,24 @@ pub fn write_population(folder: &mut OutputDir, o: &PopulationOutputs) -> Result
     )
 }
 
+/// The options of the sources a population uses, in the spec's words (`; body size general, moment-arm spread
+/// assumed`), or nothing when it uses neither source.
+fn population_options(p: &crate::cohort::Population) -> String {
+    use crate::cohort::Source;
+    let mut words = Vec::new();
+    if p.sources.contains(&Source::BodySize) {
+        words.push(format!("body size {}", p.body_size.name()));
+    }
+    if p.sources.contains(&Source::MomentArms) {
+        words.push(format!("moment-arm spread {}", p.moment_arm_spread.name()));
+    }
+    if words.is_empty() {
+        String::new()
+    } else {
+        format!("; {}", words.join(", "))
+    }
+}
+
 /// A markdown section for report.md and the terminal: a nominal and a robust design compared on held-out
 /// patients, the recommendation first.
 pub fn design_comparison_markdown(c: &DesignComparison, aggregate: &str, threshold: f64) -> String {
@@ -263,7 +281,7 @@ pub fn design_comparison_markdown(c: &DesignComparison, aggregate: &str, thresho
     };
     let mut md = format!(
         "## Nominal and robust design on held-out patients\n\n{chosen} By the stated rule ({}): {}.{}\n\n\
-         {} subjects (seed {}, sources {}), none of them among the design's. *Design objective*: the {aggregate}, \
+         {} subjects (seed {}, sources {}{}), none of them among the design's. *Design objective*: the {aggregate}, \
          over the design population (costs included); *held out*: the same aggregate of the held-out subjects' \
          objectives ({:.4e} on the bare limb). P(benefit), median and 95 %: the change of each held-out \
          subject's tremor amplitude against the bare limb (95 % Wilson intervals).\n\n\
@@ -279,6 +297,7 @@ pub fn design_comparison_markdown(c: &DesignComparison, aggregate: &str, thresho
         p.subjects,
         p.seed,
         p.sources.iter().map(|s| s.name()).collect::<Vec<_>>().join(", "),
+        population_options(p),
         c.held_out_without,
         100.0 * threshold
     );

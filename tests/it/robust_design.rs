@@ -165,6 +165,42 @@ fn bad_robust_specs_are_errors_with_their_line() {
 }
 
 #[test]
+fn the_population_takes_the_clis_body_size_and_moment_arm_spread() {
+    use tremorplan::cohort::{BodySize, MomentArmSpread};
+    let base = one_cuff("aggregate = \"expected\"");
+    let p = spec(&base).population.unwrap();
+    assert_eq!(
+        (p.body_size, p.moment_arm_spread),
+        (BodySize::Patient, MomentArmSpread::Fitted)
+    );
+    let chosen = base.replace(
+        "seed = 5",
+        "seed = 5\nbody_size = \"general\"\nmoment_arm_spread = \"assumed\"",
+    );
+    let p = spec(&chosen).population.unwrap();
+    assert_eq!(
+        (p.body_size, p.moment_arm_spread),
+        (BodySize::General, MomentArmSpread::Assumed)
+    );
+    // the held-out population a robust design is checked on keeps both
+    let h = tremorplan::plan::robust::held_out(&p);
+    assert_eq!(
+        (h.body_size, h.moment_arm_spread),
+        (BodySize::General, MomentArmSpread::Assumed)
+    );
+    let e = spec_error(&base.replace("seed = 5", "seed = 5\nmoment_arm_spread = \"guessed\""));
+    assert!(
+        e.contains("robust.toml:16:21") && e.contains("guessed") && e.contains("fitted, assumed"),
+        "{e}"
+    );
+    let e = spec_error(&base.replace("seed = 5", "seed = 5\nbody_size = \"tall\""));
+    assert!(
+        e.contains("robust.toml:16:13") && e.contains("tall") && e.contains("patient, general"),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_robust_design_too_large_for_memory_is_refused_with_the_estimate() {
     let model = common::default_model();
     let text = r#"

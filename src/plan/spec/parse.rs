@@ -423,13 +423,31 @@ fn parse_population(
             other => ctx.invalid(s, other.to_string()),
         })?,
     };
+    // Named like the CLI's --body-size and --moment-arm-spread, with the same words and the same defaults.
+    let located = |at: &Spanned<String>, e: Error| match e {
+        Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
+            location: Some(ctx.loc(at)),
+            kind,
+            name,
+            valid,
+        },
+        other => ctx.invalid(at, other.to_string()),
+    };
+    let body_size = match &p.body_size {
+        None => Default::default(),
+        Some(b) => crate::cohort::BodySize::parse(b.get_ref()).map_err(|e| located(b, e))?,
+    };
+    let moment_arm_spread = match &p.moment_arm_spread {
+        None => Default::default(),
+        Some(m) => crate::cohort::MomentArmSpread::parse(m.get_ref()).map_err(|e| located(m, e))?,
+    };
     Ok(Some(Population {
         subjects,
         seed,
         sources,
         drive_intervals: None,
-        body_size: Default::default(),
-        moment_arm_spread: Default::default(),
+        body_size,
+        moment_arm_spread,
     }))
 }
 

@@ -27,6 +27,8 @@ pub(crate) struct RawPopulation {
     pub(crate) subjects: Option<Spanned<i64>>,
     pub(crate) seed: Option<Spanned<i64>>,
     pub(crate) sources: Option<Spanned<OneOrMany>>,
+    pub(crate) body_size: Option<Spanned<String>>,
+    pub(crate) moment_arm_spread: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]

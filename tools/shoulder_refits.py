@@ -11,7 +11,11 @@ trustworthy entries about the shoulder's coordinates:
 - ``tukey``: five more iterations with Tukey bisquare weights (c = 4 mm on a sample's moment-arm residual norm):
   samples on a path flipped to the other side of a wrap object get no weight at all;
 - ``free``: one free polynomial per moment arm on the same terms and boxes (not the gradient of a length);
-also the training residual of the chosen ``huber`` fit (bias against variance).
+also the training residual of the chosen ``huber`` fit (bias against variance). ``--grid-sweep`` replaces the
+fitter's candidates by finer grids over the shoulder's coordinates (5^3 cells of degree 4, 6^3 of degree 3 and 4,
+8^3 of degree 2 and 3, 10^3 of degree 2 and 3; a grid is skipped where a box has fewer samples than its terms need)
+and prints every candidate's validation RMS: what finer pieces buy
+on the fitter's own samples (tools/README.md, "What more samples buy").
 
 numpy only (OpenSim is needed for the model's structure: spans, conditional path points, ranges). Prints one
 line per muscle and the totals; tools/README.md ("Whose error it is") quotes them.
@@ -67,6 +71,14 @@ def trustworthy(classes, order, spans, name, n, m):
     return t, known
 
 
+def grid_sweep(spanned):
+    """Finer grids over the shoulder's coordinates (``--grid-sweep``), one polynomial of the shoulder's
+    coordinates per cell."""
+    sh = tuple(c for c in spanned if c in fit.SHOULDER)
+    return [([(sh, d)], fit.shoulder_grid(n)) for n, ds in ((5, (4,)), (6, (3, 4)), (8, (2, 3)), (10, (2, 3)))
+            for d in ds]
+
+
 def fit_piece(xl, L, R, exps, dxdq, variant):
     """The fitter's Huber fit, or Tukey after it, or free polynomials per moment arm."""
     if variant == "free":
@@ -90,6 +102,7 @@ def main():
     ap.add_argument("--classes", default="data/surface/reference_classes.csv")
     ap.add_argument("--variant", choices=("huber", "tukey", "free"), default="huber")
     ap.add_argument("--muscles", help="comma-separated subset (default: every muscle crossing the shoulder)")
+    ap.add_argument("--grid-sweep", action="store_true", help="finer grids instead of the fitter's candidates")
     a = ap.parse_args()
     osim = gen.import_opensim()
     osim.Logger.setLevelString("error")
@@ -122,7 +135,7 @@ def main():
         tv, kv = trustworthy(classes, order, spans, "validation", COUNTS[1], m)
         th, kh = trustworthy(classes, order, spans, "heldout", COUNTS[2], m)
         best = None
-        for cand, grid in fit.candidates(sp):
+        for cand, grid in (grid_sweep(sp) if a.grid_sweep else fit.candidates(sp)):
             exps = fit.term_set(sp, cand)
             pieces = fit.pieces_of(active[m], ranges, grid)
             err = {s: np.full((COUNTS[s], n), np.nan) for s in (0, 1, 2)}
@@ -148,6 +161,9 @@ def main():
                 continue
             v = err[1][kv][tv[kv]]
             score = float(np.mean(v[np.isfinite(v)] ** 2))
+            if a.grid_sweep:
+                print("  %-8s %-62s validation trustworthy %.3f mm" % (name, fit.describe(cand, grid),
+                                                                        1e3 * math.sqrt(score)), flush=True)
             if best is None or score < best[0]:
                 best = (score, fit.describe(cand, grid), err)
         _, desc, err = best

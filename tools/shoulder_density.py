@@ -1,0 +1,323 @@
+#!/usr/bin/env python3
+"""What it would take to reach 0.3 mm at the shoulder: distance to OpenSim's jumps, sampling density (issue 20).
+
+tremorplan shoulder-density study. ``tools/shoulder_refits.py`` showed that the surface's shoulder error is bias
+at the fitter's 16000 training postures; this tool measures what more samples and finer pieces would buy, and how
+much of the error sits near OpenSim's length jumps. Three subcommands:
+
+1. ``scan`` (OpenSim + numpy): at the fitter's 3000 held-out postures (same seed and draws as
+   ``tools/fit_moment_arm_surface.py``), every muscle's length L at 1-deg offsets -15..15 deg along each of the
+   shoulder's three coordinates (NaN outside a coordinate's range). Cached as ``CACHE/heldout_NNNN.npz`` chunks of
+   50 postures (a rerun resumes).
+2. ``lengths`` (OpenSim + numpy): every muscle's L (no moment arms, no unwrapped path) at ``--count`` postures
+   drawn uniformly over the fitted ranges with numpy's PCG64 seeded by ``--seed`` (default 20261225, not the
+   fitter's), cached as ``CACHE/lengths_NNNN.npz`` chunks of 2000. A length costs no ``computeMomentArm`` calls:
+   this is the cheap way to sample densely.
+3. ``analyse`` (numpy only), from the classifier's cache (``tools/classify_reference.py sample``: the held-out
+   classes, ``computeMomentArm`` and the surface's errors), the fitter's samples cache and the two caches above:
+   - per distance d, the held-out RMS over trustworthy shoulder entries whose posture has no length jump (second
+     difference of L at 1 deg above 1 mm, the classifier's rule) within d deg along any shoulder coordinate;
+   - a local, non-parametric reference for what the fitter's samples can resolve: per held-out trustworthy entry
+     of a muscle crossing the shoulder, a weighted local linear regression of the moment arms on the k = 20
+     nearest valid training + validation samples (in the muscle's coordinates, rad), at 5000, 10000 and 20000
+     samples;
+   - length-only fits of ``--muscles`` (shoulder-only muscles): per cell of a ``--grids`` grid over the shoulder's
+     coordinates, a total-degree ``--degree`` Legendre polynomial L fitted to the cell's length-only samples (with
+     a 10 % overlap; Huber weights at 0.2 mm on the length residual), moment arms -dL/dq, scored on the held-out
+     trustworthy entries, at ``--counts`` samples.
+   Prints every number ``tools/README.md`` ("What more samples buy") quotes.
+
+Example (repository root, ``../shared`` next to it; ``scan`` about 15 minutes and ``lengths`` 200000 about 7 minutes
+on 2 quiet cores)::
+
+    /tmp/osenv/bin/python tools/shoulder_density.py scan --osim ../shared/models/MOBL_ARMS_41.osim \\
+        --scale-factors ../shared/models/effective_scale_factors.json --cache /tmp/shoulder_scan
+    /tmp/osenv/bin/python tools/shoulder_density.py lengths --osim ../shared/models/MOBL_ARMS_41.osim \\
+        --scale-factors ../shared/models/effective_scale_factors.json --cache /tmp/shoulder_lengths --count 200000
+    /tmp/osenv/bin/python tools/shoulder_density.py analyse --classes-cache /tmp/ma_cache \\
+        --samples-cache /tmp/fit/samples.npz --scan-cache /tmp/shoulder_scan --lengths-cache /tmp/shoulder_lengths
+"""
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import glob  # noqa: E402
+import math  # noqa: E402
+import multiprocessing  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import numpy as np  # noqa: E402
+
+import classify_reference as cr  # noqa: E402
+
+SHOULDER = (0, 1, 2)
+SCAN_OFFSETS = tuple(range(-15, 16))     # deg
+SCAN_CHUNK = 50
+LENGTHS_CHUNK = 2000
+JUMP_M = 1e-3                            # the classifier's rule: a second difference of L at 1 deg above 1 mm
+KNN = 20
+WRAP_FAILURE_M = 0.075                   # the fitter's default --wrap-failure-mm
+
+
+# ----------------------------------------------------------------------------------------------
+# sampling (worker processes; the classifier's initializer loads, scales and poses the model)
+
+def _scan_eval(task):
+    path, qs = task
+    if os.path.isfile(path):
+        return path
+    model, ranges = cr._W["model"], cr._W["ranges"]
+    lines = np.full((len(qs), len(SHOULDER), len(SCAN_OFFSETS), cr.NM), np.nan)
+    for i, q in enumerate(qs):
+        pose = dict(zip(cr.COORDS, (float(v) for v in q)))
+        for a, k in enumerate(SHOULDER):
+            for j, off in enumerate(SCAN_OFFSETS):
+                v = float(q[k]) + math.radians(off)
+                if not ranges[k][0] <= v <= ranges[k][1]:
+                    continue
+                p = dict(pose)
+                p[cr.COORDS[k]] = v
+                model.set_pose(p)
+                for m, mus in enumerate(model.muscles):
+                    lines[i, a, j, m] = mus.getLength(model.state)
+    np.savez(path + ".tmp.npz", lines=lines, q=np.asarray(qs))
+    os.replace(path + ".tmp.npz", path)
+    return path
+
+
+def _lengths_eval(task):
+    path, qs = task
+    if os.path.isfile(path):
+        return path
+    model = cr._W["model"]
+    L = np.empty((len(qs), cr.NM))
+    for i, q in enumerate(qs):
+        model.set_pose(dict(zip(cr.COORDS, (float(v) for v in q))))
+        for m, mus in enumerate(model.muscles):
+            L[i, m] = mus.getLength(model.state)
+    np.savez(path + ".tmp.npz", L=L, q=np.asarray(qs))
+    os.replace(path + ".tmp.npz", path)
+    return path
+
+
+def fitted_ranges(args):
+    gen = cr.gen
+    osim = gen.import_opensim()
+    osim.Logger.setLevelString("error")
+    scales = gen.read_scale_factors(args.scale_factors)[0] if args.scale_factors else {}
+    model = gen.OsimModel(osim, args.osim, scales, 1.0)
+    return [model.coordinate_range(c) for c in cr.COORDS]
+
+
+def run_pool(args, worker, tasks):
+    todo = [t for t in tasks if not os.path.isfile(t[0])]
+    sys.stderr.write("%d chunks, %d to do\n" % (len(tasks), len(todo)))
+    t0 = time.time()
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(args.workers, initializer=cr._init, initargs=(args.osim, args.scale_factors)) as pool:
+        for i, p in enumerate(pool.imap(worker, todo, chunksize=1)):
+            sys.stderr.write("%s (%d/%d, %.0f s)\n" % (p, i + 1, len(todo), time.time() - t0))
+    return 0
+
+
+def cmd_scan(args):
+    qs = cr.postures(fitted_ranges(args))["heldout"]
+    os.makedirs(args.cache, exist_ok=True)
+    tasks = [(os.path.join(args.cache, "heldout_%04d.npz" % (i // SCAN_CHUNK)), qs[i:i + SCAN_CHUNK])
+             for i in range(0, len(qs), SCAN_CHUNK)]
+    return run_pool(args, _scan_eval, tasks)
+
+
+def cmd_lengths(args):
+    ranges = fitted_ranges(args)
+    lo, hi = np.array([r[0] for r in ranges]), np.array([r[1] for r in ranges])
+    qs = lo + np.random.default_rng(args.seed).random((args.count, cr.NC)) * (hi - lo)
+    os.makedirs(args.cache, exist_ok=True)
+    tasks = [(os.path.join(args.cache, "lengths_%04d.npz" % (i // LENGTHS_CHUNK)), qs[i:i + LENGTHS_CHUNK])
+             for i in range(0, len(qs), LENGTHS_CHUNK)]
+    return run_pool(args, _lengths_eval, tasks)
+
+
+# ----------------------------------------------------------------------------------------------
+# analysis (numpy only)
+
+def rms_mm(v):
+    return 1e3 * math.sqrt(float(np.mean(v ** 2))) if v.size else float("nan")
+
+
+def load_chunks(cache, prefix, keys):
+    files = sorted(f for f in glob.glob(os.path.join(cache, prefix + "_*.npz")) if not f.endswith(".tmp.npz"))
+    if not files:
+        raise SystemExit("error: no %s_*.npz chunks in %s (run the %s subcommand first)" % (
+            prefix, cache, "scan" if prefix == "heldout" else "lengths"))
+    parts = [np.load(f) for f in files]
+    return {k: np.concatenate([p[k] for p in parts]) for k in keys}
+
+
+def jump_distance(scan, spans, cls, err):
+    """Held-out RMS over trustworthy shoulder entries by distance to the nearest length jump along the shoulder's
+    axes."""
+    lines = scan["lines"]
+    n = lines.shape[0]
+    second = np.abs(lines[:, :, 2:, :] - 2 * lines[:, :, 1:-1, :] + lines[:, :, :-2, :])
+    jump = np.nan_to_num(second, nan=0.0) > JUMP_M
+    centre = np.abs(np.array(SCAN_OFFSETS[1:-1], dtype=float))
+    dist = np.where(jump, centre[None, None, :, None], np.inf).min(axis=2).min(axis=1)   # n x muscles
+    E, D = [], []
+    for m in range(cr.NM):
+        for k in spans[m]:
+            if k in SHOULDER:
+                t = cls[:n, k, m] == 0
+                E.append(err[:n][t, k, m])
+                D.append(dist[t, m])
+    E, D = np.concatenate(E), np.concatenate(D)
+    print("jump distance (%d held-out postures scanned +-15 deg along the shoulder's coordinates): trustworthy "
+          "shoulder entries %d, RMS %.3f mm" % (n, E.size, rms_mm(E)))
+    for d in (3, 5, 8, 10, 15):
+        s = D > d
+        print("  no jump within %2d deg: %5.1f %% of the entries, RMS %.3f mm (the others %.3f mm)" % (
+            d, 100 * s.mean(), rms_mm(E[s]), rms_mm(E[~s])))
+    big = np.abs(E) > 2e-3
+    print("  of the %d entries with error > 2 mm, %.1f %% lie within 15 deg of a jump" % (
+        big.sum(), 100 * np.mean(np.isfinite(D[big]))))
+
+
+def training_samples(samples_cache, ranges):
+    """The fitter's training + validation postures (its seed and draws) and their samples."""
+    lo, hi = np.array([r[0] for r in ranges]), np.array([r[1] for r in ranges])
+    rng = np.random.default_rng(cr.SEED)
+    sets = [lo + rng.random((n, cr.NC)) * (hi - lo) for n in cr.COUNTS]
+    z = np.load(samples_cache)
+    return (np.concatenate(sets[:2]), np.concatenate([z["L0"], z["L1"]]), np.concatenate([z["N0"], z["N1"]]),
+            np.concatenate([z["R0"], z["R1"]]))
+
+
+def local_linear(spans, cls, qh, Rh, err, train, counts):
+    """The k-nearest-neighbour local linear reference at several sample counts."""
+    Q, L, N, R = train
+    for count in counts:
+        ek, es = [], []
+        for m in range(cr.NM):
+            sp = spans[m]
+            if not any(k in SHOULDER for k in sp):
+                continue
+            q, l_, n_, r = Q[:count], L[:count, m], N[:count, m], R[:count][:, sp, m]
+            ok = np.isfinite(l_) & np.isfinite(n_) & np.isfinite(r).all(1) & (
+                np.nan_to_num(l_ - n_, nan=np.inf) <= WRAP_FAILURE_M)
+            qm, rm = q[ok][:, sp], r[ok]
+            shoulder = [j for j, k in enumerate(sp) if k in SHOULDER]
+            trust = np.stack([cls[:, k, m] == 0 for k in sp], axis=1)
+            pred = np.full((qh.shape[0], len(sp)), np.nan)
+            for i in np.where(trust[:, shoulder].any(axis=1))[0]:
+                d2 = np.sum((qm - qh[i, sp]) ** 2, axis=1)
+                nb = np.argpartition(d2, KNN)[:KNN]
+                X = np.hstack([np.ones((KNN, 1)), qm[nb] - qh[i, sp]])
+                w = np.exp(-d2[nb] / (np.max(d2[nb]) + 1e-12))
+                pred[i] = np.linalg.lstsq(X * w[:, None], rm[nb] * w[:, None], rcond=None)[0][0]
+            for j in shoulder:
+                k = sp[j]
+                t = trust[:, j]
+                ek.append(pred[t, j] - Rh[t, k, m])
+                es.append(err[t, k, m])
+        ek, es = np.concatenate(ek), np.concatenate(es)
+        print("local linear regression on the %d nearest of %d training + validation samples: held-out trustworthy "
+              "shoulder RMS %.3f mm (the surface %.3f mm)" % (KNN, count, rms_mm(ek), rms_mm(es)))
+
+
+def length_fit(fit, m, spans, ranges, lengths, count, grid, degree, cls, qh, Rh):
+    """Cell-wise length-only polynomial fit of a shoulder-only muscle; held-out trustworthy moment-arm errors."""
+    sp = spans[m]
+    lo, hi = np.array([r[0] for r in ranges]), np.array([r[1] for r in ranges])
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    x = (lengths["q"][:count] - centre) / half
+    L = lengths["L"][:count, m]
+    xh = (qh - centre) / half
+    exps = fit.term_set(sp, [(tuple(sp), degree)])
+    pred = np.full((qh.shape[0], len(sp)), np.nan)
+    edges = np.linspace(-1.0, 1.0, grid + 1)
+    for cell in np.ndindex(*(grid,) * len(sp)):
+        glo = np.array([edges[c] for c in cell])
+        ghi = np.array([edges[c + 1] for c in cell])
+        a, b = 0.5 * (ghi - glo), 0.5 * (ghi + glo)
+        pad = 0.1 * a
+        sel = np.all((x[:, sp] >= glo - pad) & (x[:, sp] <= ghi + pad), axis=1) & np.isfinite(L)
+        if sel.sum() < 3 * len(exps):
+            return None          # too few samples for the cell's terms: the fit would be underdetermined
+        V, _ = fit.design((x[sel][:, sp] - b) / a, exps)
+        w = np.ones(sel.sum())
+        for _ in range(4):
+            c = np.linalg.lstsq(V * w[:, None], L[sel] * w, rcond=None)[0]
+            res = np.abs(V @ c - L[sel])
+            w = np.sqrt(np.where(res <= 2e-4, 1.0, 2e-4 / np.maximum(res, 1e-300)))
+        inside = np.all((xh[:, sp] >= glo) & (xh[:, sp] <= ghi), axis=1) & np.isnan(pred[:, 0])
+        pred[inside] = fit.predict_local((xh[inside][:, sp] - b) / a, exps, c, (1.0 / half[sp]) / a)[1]
+    e = np.concatenate([pred[cls[:, k, m] == 0, j] - Rh[cls[:, k, m] == 0, k, m] for j, k in enumerate(sp)])
+    return rms_mm(e), 1e3 * float(np.median(np.abs(e))), 1e3 * float(np.percentile(np.abs(e), 95)), e.size
+
+
+def cmd_analyse(args):
+    import classify_analysis as ca
+    import fit_moment_arm_surface as fit
+    ranges, spans, pieces, _ = ca.read_surface(args.surface)
+    lo, hi = np.array([r[0] for r in ranges]), np.array([r[1] for r in ranges])
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    held = ca.load_set(args.classes_cache, "heldout")
+    if held is None:
+        raise SystemExit("error: no held-out chunks in %s (run tools/classify_reference.py sample)" % args.classes_cache)
+    c = ca.classify(held, ranges, spans, pieces, centre, 1.0 / half)
+    cls, err, qh, Rh = c["cls"], c["err"], c["q"], c["R"]
+    if args.scan_cache:
+        jump_distance(load_chunks(args.scan_cache, "heldout", ("lines", "q")), spans, cls, err)
+    if args.samples_cache:
+        local_linear(spans, cls, qh, Rh, err, training_samples(args.samples_cache, ranges),
+                     [int(v) for v in args.knn_counts.split(",")])
+    if args.lengths_cache:
+        lengths = load_chunks(args.lengths_cache, "lengths", ("L", "q"))
+        for name in args.muscles.split(","):
+            m = cr.MUSCLES.index(name)
+            if not all(k in SHOULDER for k in spans[m]):
+                raise SystemExit("error: %s spans more than the shoulder's coordinates" % name)
+            for count in (int(v) for v in args.counts.split(",")):
+                for grid in (int(v) for v in args.grids.split(",")):
+                    out = length_fit(fit, m, spans, ranges, lengths, count, grid, args.degree, cls, qh, Rh)
+                    if out is None:
+                        print("length-only fit of %s on %d samples, %d^3 cells of degree %d: a cell has fewer than "
+                              "3 samples per term" % (name, count, grid, args.degree))
+                        continue
+                    r, med, p95, n = out
+                    print("length-only fit of %s on %d samples, %d^3 cells of degree %d: held-out trustworthy RMS "
+                          "%.3f mm, median %.3f, 95th percentile %.3f (%d entries)" % (
+                              name, count, grid, args.degree, r, med, p95, n), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    for name in ("scan", "lengths"):
+        s = sub.add_parser(name)
+        s.add_argument("--osim", required=True)
+        s.add_argument("--scale-factors")
+        s.add_argument("--cache", required=True)
+        s.add_argument("--workers", type=int, default=2)
+        if name == "lengths":
+            s.add_argument("--count", type=int, default=200000)
+            s.add_argument("--seed", type=int, default=20261225)
+    a = sub.add_parser("analyse")
+    a.add_argument("--classes-cache", required=True, help="tools/classify_reference.py sample --cache")
+    a.add_argument("--surface", default="data/models/baker2025/moment_arm_surface.csv")
+    a.add_argument("--samples-cache", help="tools/fit_moment_arm_surface.py --samples-cache (local linear reference)")
+    a.add_argument("--knn-counts", default="5000,10000,20000")
+    a.add_argument("--scan-cache", help="this tool's scan --cache (jump distances)")
+    a.add_argument("--lengths-cache", help="this tool's lengths --cache (length-only fits)")
+    a.add_argument("--muscles", default="SUPSP")
+    a.add_argument("--counts", default="16000,64000,200000")
+    a.add_argument("--grids", default="6,10")
+    a.add_argument("--degree", type=int, default=4)
+    args = ap.parse_args()
+    sys.exit({"scan": cmd_scan, "lengths": cmd_lengths, "analyse": cmd_analyse}[args.cmd](args))

@@ -28,6 +28,7 @@ enum Input {
 pub struct SensorOptions {
     site: Option<String>,
     distance_m: Option<f64>,
+    offset_m: Option<String>,
     mounting: String,
     windows: String,
     gyro_units: Option<String>,
@@ -35,11 +36,12 @@ pub struct SensorOptions {
 }
 
 /// The library's CLI option names in a sensor fit's usage errors, and the Python parameters they are.
-const SENSOR_PARAMETERS: [(&str, &str); 9] = [
+const SENSOR_PARAMETERS: [(&str, &str); 10] = [
     ("--sensor", "sensor"),
     ("--windows", "windows"),
     ("--posture", "postures"),
     ("--sensor-distance-m", "sensor_distance_m"),
+    ("--sensor-offset-m", "sensor_offset_m"),
     ("--mounting", "mounting"),
     ("--gyro-units", "gyro_units"),
     ("--acc-units", "acc_units"),
@@ -86,6 +88,7 @@ fn infer_sensor_file(
     let request = SensorRequest {
         site,
         distance_m: options.distance_m,
+        offset_m: options.offset_m.as_deref(),
         mounting: &options.mounting,
         windows: &options.windows,
         gyro_units: options.gyro_units.as_deref(),
@@ -177,7 +180,8 @@ pub fn infer(
     }
     for (given, parameter) in [
         (sensor.distance_m.is_some(), "sensor_distance_m"),
-        (sensor.mounting != "unknown", "mounting"),
+        (sensor.offset_m.is_some(), "sensor_offset_m"),
+        (!sensor.mounting.trim().eq_ignore_ascii_case("unknown"), "mounting"),
         (sensor.windows != "all", "windows"),
         (sensor.gyro_units.is_some(), "gyro_units"),
         (sensor.acc_units.is_some(), "acc_units"),

@@ -161,6 +161,22 @@ def test_a_watch_recording_equals_the_cli(watch, repo):
     assert tp.infer(repo / RECORDING).sensor is None
 
 
+def test_a_watch_off_the_forearms_axis_equals_the_cli(cli, watch, tmp_path):
+    csv, _ = watch
+    out = tmp_path / "offset"
+    cli("infer", csv, "--sensor", "forearm", "--posture", 4, "--band", "4:10", "--mounting", "-y,+x,+z",
+        "--sensor-offset-m=-0.02,0,0.01", "--out", out)
+    fit_json = json.loads((out / "fit.json").read_text())
+    # a sequence of numbers or the CLI's text, the same fit
+    for offset in ((-0.02, 0, 0.01), "-0.02,0,0.01"):
+        fit = tp.infer(csv, sensor="forearm", postures=4, band=(4, 10), mounting="-y,+x,+z", sensor_offset_m=offset)
+        assert_close_json(fit.to_dict(), fit_json["inference"])
+        assert_close_json(fit.sensor, fit_json["sensor"], "sensor")
+    assert fit.sensor["offset_m"] == [-0.02, 0.0, 0.01]
+    with pytest.raises(tp.TremorplanError, match="^sensor_offset_m: expected three numbers"):
+        tp.infer(csv, sensor="forearm", postures=4, sensor_offset_m=("a", 0, 0))
+
+
 def test_a_watch_recording_with_its_mounting_given(cli, watch, tmp_path):
     csv, _ = watch
     out = tmp_path / "known"
@@ -192,6 +208,11 @@ BAD_SENSOR = [
      ["--sensor", "forearm", "--posture", 4, "--mounting", "+x,+x,+z"], "--mounting", "mounting"),
     ({"sensor": "forearm", "postures": 4, "sensor_distance_m": 0.9},
      ["--sensor", "forearm", "--posture", 4, "--sensor-distance-m", 0.9], "--sensor-distance-m", "sensor_distance_m"),
+    ({"sensor": "forearm", "postures": 4, "sensor_offset_m": "0.02,0"},
+     ["--sensor", "forearm", "--posture", 4, "--sensor-offset-m", "0.02,0"], "--sensor-offset-m", "sensor_offset_m"),
+    ({"sensor": "forearm", "postures": 4, "sensor_offset_m": (0.3, 0, 0)},
+     ["--sensor", "forearm", "--posture", 4, "--sensor-offset-m", "0.3,0.0,0.0"], "--sensor-offset-m",
+     "sensor_offset_m"),
     ({"sensor": "hand", "postures": 4, "gyro_units": "rpm"},
      ["--sensor", "hand", "--posture", 4, "--gyro-units", "rpm"], None, None),
 ]
@@ -232,7 +253,7 @@ def test_bad_sensor_input_without_a_cli_twin(cli, cli_error, gyro_only, tmp_path
         tp.infer(tp.read_recording(repo / RECORDING), sensor="forearm", postures=4)
     # Sensor options without a sensor, as the CLI refuses them (`requires = "sensor"`).
     for kwargs in ({"mounting": "+x,+y,+z"}, {"windows": "tremor"}, {"sensor_distance_m": 0.1}, {"gyro_units": "deg/s"},
-                   {"acc_units": "g"}):
+                   {"acc_units": "g"}, {"sensor_offset_m": "-0.02,0,0"}):
         (parameter,) = kwargs
         with pytest.raises(tp.TremorplanError) as e:
             tp.infer(repo / RECORDING, **kwargs)

@@ -495,6 +495,17 @@ def _readonly(values, dtype) -> np.ndarray:
     return a
 
 
+def _offset_text(offset: Union[None, str, Sequence[float]]) -> Optional[str]:
+    """A sensor offset as the CLI's ``x,y,z`` (the library checks it and names ``sensor_offset_m``)."""
+    if offset is None or isinstance(offset, str):
+        return offset
+    try:
+        values = [float(v) for v in offset]
+    except (TypeError, ValueError):
+        raise TremorplanError("sensor_offset_m: expected three numbers (x, y, z) in metres, found %r" % (offset,))
+    return ",".join(repr(v) for v in values)
+
+
 def infer(
     recordings: Union[PathLike, Recording, TremorSummary, Sequence[Union[PathLike, Recording, TremorSummary]]],
     model: Optional[Model] = None,
@@ -508,6 +519,7 @@ def infer(
     confidence: float = 0.99,
     sensor: Optional[str] = None,
     sensor_distance_m: Optional[float] = None,
+    sensor_offset_m: Union[None, str, Sequence[float]] = None,
     mounting: str = "unknown",
     windows: str = "all",
     gyro_units: Optional[str] = None,
@@ -527,7 +539,10 @@ def infer(
     or a TSDF recording (its metadata or folder), with ``sensor`` its site, ``forearm`` (a watch; aliases
     ``watch``, ``wrist``) or ``hand`` (``glove``, ``ring``), and ``postures`` the one posture the patient held
     (required). ``sensor_distance_m``: its distance from the segment's proximal joint centre (default: a watch
-    0.02 m proximal to the wrist, a hand sensor mid-hand); ``mounting``: its axes in the segment's frame as three
+    0.02 m proximal to the wrist, a hand sensor mid-hand); ``sensor_offset_m``: its offset from the segment's long
+    axis, ``(x, y, z)`` in metres in the segment's link frame or the CLI's ``"x,y,z"`` (forearm: x anterior in the
+    anatomical position, so a watch on the dorsal wrist is about ``(-0.02, 0, 0)``; default on the axis);
+    ``mounting``: its axes in the segment's frame as three
     signed axes (``"+x,+y,+z"``), or ``"unknown"`` (gravity fixes two angles, the fit profiles the third);
     ``windows``: ``"all"`` samples or only the ``"tremor"`` windows; ``gyro_units`` (deg/s, rad/s) and
     ``acc_units`` (g, m/s2) of a CSV whose header does not state them. :attr:`Inference.sensor` is then
@@ -548,6 +563,7 @@ def infer(
     sensor_options = {
         "site": sensor,
         "distance_m": None if sensor_distance_m is None else float(sensor_distance_m),
+        "offset_m": _offset_text(sensor_offset_m),
         "mounting": mounting,
         "windows": windows,
         "gyro_units": gyro_units,

@@ -68,6 +68,11 @@ pub struct InferArgs {
     /// 0.02 m proximal to the wrist joint, a hand sensor at the middle of the hand.
     #[arg(long, value_name = "M", requires = "sensor")]
     sensor_distance_m: Option<f64>,
+    /// The sensor's offset from the segment's long axis: x,y,z (m) in the segment's link frame (forearm: x
+    /// anterior in the anatomical position, y toward the elbow, z lateral; a watch on the dorsal wrist about
+    /// -0.02,0,0). Default: on the axis.
+    #[arg(long, value_name = "X,Y,Z", requires = "sensor", allow_hyphen_values = true)]
+    sensor_offset_m: Option<String>,
     /// The sensor's axes in the segment's link frame as three signed axes for its x, y, z (e.g. +x,+y,+z), or
     /// `unknown`: then gravity (the mean accelerometer) fixes two of its angles and the fit profiles the third.
     #[arg(
@@ -266,6 +271,7 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
         let request = crate::inference::sensor_run::SensorRequest {
             site,
             distance_m: args.sensor_distance_m,
+            offset_m: args.sensor_offset_m.as_deref(),
             mounting: &args.mounting,
             windows: &args.windows,
             gyro_units: args.gyro_units.as_deref(),

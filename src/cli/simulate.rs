@@ -53,6 +53,10 @@ pub struct SimulateArgs {
     /// The sensor's distance from the segment's proximal joint centre (m); default as `infer --sensor`.
     #[arg(long, value_name = "M", requires = "sensor")]
     sensor_distance_m: Option<f64>,
+    /// The sensor's offset from the segment's long axis, x,y,z (m) in its link frame; default as `infer
+    /// --sensor` (on the axis).
+    #[arg(long, value_name = "X,Y,Z", requires = "sensor", allow_hyphen_values = true)]
+    sensor_offset_m: Option<String>,
     /// The sensor's axes in the segment's link frame: three signed axes for its x, y, z.
     #[arg(
         long,
@@ -212,7 +216,7 @@ fn write_sensor(
     settings: &SimulationSettings,
     console: &mut Console,
 ) -> Result<Outcome> {
-    use crate::inference::sensor::{SensorModel, SensorSite, parse_mounting};
+    use crate::inference::sensor::{SensorModel, SensorSite, parse_mounting, parse_offset};
     use crate::inference::sensor_simulate::{Jitter, imu_csv, simulate_imu};
     let site = SensorSite::parse(site).map_err(|e| Error::usage("--sensor", e.to_string()))?;
     let chain = model.chain.as_ref().ok_or_else(|| {
@@ -225,6 +229,10 @@ fn write_sensor(
     chain
         .segment_point(site.segment(), distance_m)
         .map_err(|e| Error::usage("--sensor-distance-m", e.to_string()))?;
+    let offset_m = match &args.sensor_offset_m {
+        Some(text) => parse_offset(text)?,
+        None => nalgebra::Vector3::zeros(),
+    };
     let mounting = parse_mounting(&args.mounting)?;
     let jitter = match args.jitter.trim() {
         "none" => Jitter::None,
@@ -245,11 +253,11 @@ fn write_sensor(
             ),
         ));
     }
-    let sensor = SensorModel::new(site, distance_m, mounting, !args.gyro_only);
+    let sensor = SensorModel::new(site, distance_m, mounting, !args.gyro_only).with_offset(offset_m);
     let chunk = simulate_imu(model, posture, patient, &sensor, settings, jitter, 0)?;
     let note = format!(
         "SYNTHETIC sensor recording (not a measurement), written by tremorplan simulate: a {} sensor on the {} at \
-         {distance_m} m from its proximal joint centre, mounting {}, time stamps {}; drive {}, posture {}, peak {} Hz, \
+         {distance_m} m from its proximal joint centre, offset ({}, {}, {}) m from its axis, mounting {}, time stamps {}; drive {}, posture {}, peak {} Hz, \
          width {} Hz, SNR {} dB, seed {}",
         if args.gyro_only {
             "gyroscope"
@@ -257,6 +265,9 @@ fn write_sensor(
             "gyroscope + accelerometer"
         },
         site.name(),
+        offset_m.x,
+        offset_m.y,
+        offset_m.z,
         args.mounting,
         args.jitter,
         patient

@@ -3,7 +3,10 @@
 //!
 //! ## The model
 //! A sensor sits on a segment ([`SensorSite`]: the forearm for a wristwatch, the hand for a glove or a ring)
-//! at a point `distance_m` from the segment's proximal joint centre along its long axis, with its axes
+//! at a point `distance_m` from the segment's proximal joint centre along its long axis, moved off that axis by
+//! `offset_m` (in the segment's link frame; zero unless given: a watch on the dorsal wrist sits a couple of
+//! centimetres behind the forearm's axis, `−x` in its frame, so that pronation–supination also moves it), with
+//! its axes
 //! `M` in the segment's link frame (the *mounting*: column i is the sensor's axis i). At the posture q₀ the
 //! sensor's axes in the base frame are `R = R_seg(q₀) M`. For a small joint rotation with phasor `Q(ω)`
 //! (rad), with `J_ω`, `J_v` the segment's angular and the point's linear Jacobians at q₀ (base frame):
@@ -135,6 +138,8 @@ pub struct SensorModel {
     pub mounting: Matrix3<f64>,
     /// Whether the accelerometer is modelled (channels 4–6).
     pub accelerometer: bool,
+    /// The sensor's offset from the segment's long axis, in the segment's link frame (m; zero: on the axis).
+    pub offset_m: Vector3<f64>,
 }
 
 /// The names of a sensor's channels, in order.
@@ -148,7 +153,27 @@ impl SensorModel {
             distance_m,
             mounting,
             accelerometer,
+            offset_m: Vector3::zeros(),
         }
+    }
+
+    /// The same sensor moved off the segment's long axis by `offset_m` (segment link frame, m).
+    ///
+    /// ```
+    /// use tremorplan::inference::sensor::{SensorModel, SensorSite};
+    /// let dorsal = nalgebra::Vector3::new(-0.02, 0.0, 0.0);
+    /// let watch = SensorModel::new(SensorSite::Forearm, 0.25, nalgebra::Matrix3::identity(), true).with_offset(dorsal);
+    /// assert_eq!(watch.offset_m, dorsal);
+    /// ```
+    pub fn with_offset(mut self, offset_m: Vector3<f64>) -> SensorModel {
+        self.offset_m = offset_m;
+        self
+    }
+
+    /// Where the sensor sits in its segment's link frame (m): the point `distance_m` along the long axis plus
+    /// the offset. Errors if that point is off the segment.
+    pub fn local_point(&self, chain: &Chain) -> Result<Vector3<f64>> {
+        Ok(chain.segment_point(self.site.segment(), self.distance_m)? + self.offset_m)
     }
 
     /// Its number of channels (3 or 6).
@@ -176,7 +201,7 @@ impl SensorModel {
     /// Errors if the position is off the segment.
     pub fn map(&self, chain: &Chain, q0: &Vec7, f_hz: f64) -> Result<DMatrix<Complex64>> {
         let seg = self.site.segment();
-        let local = chain.segment_point(seg, self.distance_m)?;
+        let local = self.local_point(chain)?;
         let (jv, jw) = chain.local_point_jacobian(q0, seg, &local);
         let rt = self.axes(chain, q0).transpose();
         let w = 2.0 * std::f64::consts::PI * f_hz;
@@ -201,6 +226,49 @@ impl SensorModel {
     pub fn gravity_in_sensor(&self, chain: &Chain, q0: &Vec7) -> Vector3<f64> {
         self.axes(chain, q0).transpose() * Vector3::new(0.0, STANDARD_GRAVITY, 0.0)
     }
+}
+
+/// Largest offset of a sensor from its segment's long axis (m): farther is off the limb.
+pub const MAX_SENSOR_OFFSET_M: f64 = 0.1;
+
+/// Parses a sensor's offset from its segment's long axis: three numbers `x,y,z` (m) in the segment's link frame
+/// ([`Segment::axis_names`]; forearm x sagittal, anterior in the anatomical position, so a watch on the dorsal
+/// wrist is `-0.02,0,0`), finite and at most [`MAX_SENSOR_OFFSET_M`] long.
+///
+/// ```
+/// use tremorplan::inference::sensor::parse_offset;
+/// assert_eq!(parse_offset("-0.02, 0, 0")?, nalgebra::Vector3::new(-0.02, 0.0, 0.0));
+/// assert!(parse_offset("0.02,0").unwrap_err().to_string().contains("three numbers"));
+/// assert!(parse_offset("0.5,0,0").unwrap_err().to_string().contains("off the limb"));
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
+pub fn parse_offset(spec: &str) -> Result<Vector3<f64>> {
+    let bad = |why: String| {
+        Error::usage(
+            "--sensor-offset-m",
+            format!(
+                "{why}: expected three numbers x,y,z (m) in the segment's link frame, e.g. -0.02,0,0; found `{spec}`"
+            ),
+        )
+    };
+    let parts: Vec<&str> = spec.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(bad(format!("{} parts, not three numbers", parts.len())));
+    }
+    let mut v = Vector3::zeros();
+    for (i, part) in parts.iter().enumerate() {
+        v[i] = match part.parse::<f64>() {
+            Ok(x) if x.is_finite() => x,
+            _ => return Err(bad(format!("`{part}` is not a finite number"))),
+        };
+    }
+    if v.norm() > MAX_SENSOR_OFFSET_M {
+        return Err(bad(format!(
+            "{:.3} m from the segment's axis is off the limb (at most {MAX_SENSOR_OFFSET_M} m)",
+            v.norm()
+        )));
+    }
+    Ok(v)
 }
 
 /// Parses a mounting: three signed segment axes for the sensor's x, y and z (`+x,+y,+z` is the identity,

@@ -6,7 +6,9 @@
 //! patient held, that leaves one angle ψ of the mounting free (a turn about the vertical,
 //! [`super::sensor::gravity_mounting`]). ψ is a nuisance parameter, profiled: χ²(ψ) of the fit on a grid of
 //! [`COARSE_STEPS`] values and refined by golden-section search about the best (both with a quick fit: two
-//! alternating rounds), then scanned in [`FINE_STEP_DEG`] steps on both sides with the full fit. Every ψ
+//! alternating rounds), then scanned in [`FINE_STEP_DEG`] steps on both sides with the full fit; where the scan
+//! finds a lower χ² than the best, the best moves there (golden section of the full fit) and the scan is
+//! repeated, at most [`REFINE_ROUNDS`] times. Every ψ
 //! whose χ² lies within the intervals' threshold Δ of the best is consistent with the recording; each
 //! muscle's interval is the union of its intervals at the best ψ and at the two ends of the consistent
 //! range (each taken at its own χ²_min + Δ ≥ the best's: conservative), and so is each group's. Without an
@@ -16,7 +18,7 @@
 //! the angle between them says how far the forearm's (or the hand's) actual posture was from the one given
 //! ([`MountingReport::gravity_angle_deg`]), and is a warning above [`GRAVITY_TOLERANCE_DEG`].
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -38,6 +40,10 @@ pub const GOLDEN_STEPS: usize = 6;
 
 /// The scan's step about the best ψ (degrees).
 pub const FINE_STEP_DEG: f64 = 4.0;
+
+/// How many times the best ψ may move to a lower χ² found by the scan (module docs) before the profile is
+/// reported as it stands.
+pub const REFINE_ROUNDS: usize = 3;
 
 /// The widest scan on each side of the best ψ (degrees); coarse points beyond it whose quick χ² is within the
 /// threshold are consistent too, and their intervals join the union.
@@ -63,6 +69,8 @@ pub struct SensorSetup {
     pub site: SensorSite,
     /// Distance from the segment's proximal joint centre (m).
     pub distance_m: f64,
+    /// Offset from the segment's long axis, in its link frame (m; [`SensorModel::offset_m`]).
+    pub offset_m: Vector3<f64>,
     /// The mounting.
     pub mounting: Mounting,
 }
@@ -107,6 +115,8 @@ pub struct SensorReport {
     pub site: SensorSite,
     /// Distance from the segment's proximal joint centre (m).
     pub distance_m: f64,
+    /// Offset from the segment's long axis, in its link frame (m; zero: on the axis).
+    pub offset_m: [f64; 3],
     /// The channels fitted.
     pub channels: Vec<String>,
     /// Which samples were used (`all`, or the tremor windows).
@@ -125,6 +135,26 @@ pub struct SensorReport {
     pub identifiability: Identifiability,
     /// The same in sentences.
     pub statements: Vec<String>,
+}
+
+impl SensorReport {
+    /// Where the sensor sat, in words: "at 0.245 m from its proximal joint centre, on the segment's long axis",
+    /// or "..., 0.020 m off the segment's long axis (-0.020, 0.000, 0.000 m in its link frame)".
+    pub fn placement(&self) -> String {
+        let o = Vector3::from(self.offset_m);
+        let along = format!("at {:.3} m from its proximal joint centre", self.distance_m);
+        if o.norm() == 0.0 {
+            format!("{along}, on the segment's long axis")
+        } else {
+            format!(
+                "{along}, {:.3} m off the segment's long axis ({:.3}, {:.3}, {:.3} m in its link frame)",
+                o.norm(),
+                o.x,
+                o.y,
+                o.z
+            )
+        }
+    }
 }
 
 /// The observation of a sensor's spectra through `sensor` at `posture`.
@@ -187,7 +217,8 @@ pub fn infer_sensor(
     })?;
     let accelerometer = spectrum.channels == 6;
     let q0 = posture.angles_rad;
-    let sensor_at = |m: Matrix3<f64>| SensorModel::new(setup.site, setup.distance_m, m, accelerometer);
+    let sensor_at =
+        |m: Matrix3<f64>| SensorModel::new(setup.site, setup.distance_m, m, accelerometer).with_offset(setup.offset_m);
     let observe = |m: Matrix3<f64>| sensor_observation(spectrum, &sensor_at(m), chain, posture.clone());
     let gravity = spectrum.mean_acc();
     let (inference, mounting) = match setup.mounting {
@@ -231,6 +262,7 @@ pub fn infer_sensor(
     let report = SensorReport {
         site: setup.site,
         distance_m: setup.distance_m,
+        offset_m: setup.offset_m.into(),
         channels: names,
         windows: windows.to_string(),
         segments: spectrum.segments,
@@ -242,6 +274,30 @@ pub fn infer_sensor(
         statements,
     };
     Ok((inference, report))
+}
+
+/// Golden-section search of `f` (a function of ψ in degrees, wrapped to [0, 360)) over [a, b] in `steps`
+/// steps: the better of the last two points, (ψ, f(ψ)).
+fn golden_section(f: &dyn Fn(f64) -> Result<f64>, mut a: f64, mut b: f64, steps: usize) -> Result<(f64, f64)> {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
+    let (mut fc, mut fd) = (f(wrap_deg(c))?, f(wrap_deg(d))?);
+    for _ in 0..steps {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            fc = f(wrap_deg(c))?;
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            fd = f(wrap_deg(d))?;
+        }
+    }
+    Ok(if fc < fd { (wrap_deg(c), fc) } else { (wrap_deg(d), fd) })
 }
 
 fn wrap_deg(d: f64) -> f64 {
@@ -281,50 +337,63 @@ fn profile_mounting(
         .expect("a grid");
     // Golden-section search of the quick χ² in [best − step, best + step].
     let step = 360.0 / COARSE_STEPS as f64;
-    let (mut a, mut b) = (best.0 - step, best.0 + step);
-    let r = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
-    let (mut fc, mut fd) = (quick_at(wrap_deg(c))?, quick_at(wrap_deg(d))?);
-    for _ in 0..GOLDEN_STEPS {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - r * (b - a);
-            fc = quick_at(wrap_deg(c))?;
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + r * (b - a);
-            fd = quick_at(wrap_deg(d))?;
-        }
-    }
-    let psi_star = wrap_deg(if fc < fd { c } else { d });
-    let star = ProfilePoint {
-        psi_deg: psi_star,
-        chi2: chi2_at(psi_star)?,
+    let (psi_quick, _) = golden_section(&quick_at, best.0 - step, best.0 + step, GOLDEN_STEPS)?;
+    let mut star = ProfilePoint {
+        psi_deg: psi_quick,
+        chi2: chi2_at(psi_quick)?,
         quick: false,
     };
-    let mut points = vec![star];
-    let (best_inference, _) = infer_with_sets(model, &[observe(mounting_at(star.psi_deg))?], settings, &[])?;
-    let limit = best_inference.chi2_min.min(star.chi2) + best_inference.threshold;
-    // Scan both sides until χ² leaves the threshold.
-    for side in [-1.0, 1.0] {
-        let mut k = 1.0;
-        while k * FINE_STEP_DEG <= FINE_SPAN_DEG {
-            let psi_deg = wrap_deg(star.psi_deg + side * k * FINE_STEP_DEG);
-            let chi2 = chi2_at(psi_deg)?;
-            points.push(ProfilePoint {
-                psi_deg,
+    // The quick χ² only bounds the full one, and near a sharp minimum (a clean recording pins ψ to a degree or
+    // two) its search can land a few degrees off: when the full scan finds a lower χ² than the best, the best
+    // moves there (golden section of the full χ² about that point) and the scan is repeated about it.
+    let mut points;
+    let mut best_inference;
+    let mut limit;
+    let mut round = 0;
+    loop {
+        best_inference = infer_with_sets(model, &[observe(mounting_at(star.psi_deg))?], settings, &[])?.0;
+        limit = best_inference.chi2_min.min(star.chi2) + best_inference.threshold;
+        points = vec![star];
+        // Scan both sides until χ² leaves the threshold.
+        for side in [-1.0, 1.0] {
+            let mut k = 1.0;
+            while k * FINE_STEP_DEG <= FINE_SPAN_DEG {
+                let psi_deg = wrap_deg(star.psi_deg + side * k * FINE_STEP_DEG);
+                let chi2 = chi2_at(psi_deg)?;
+                points.push(ProfilePoint {
+                    psi_deg,
+                    chi2,
+                    quick: false,
+                });
+                if chi2 > limit {
+                    break;
+                }
+                k += 1.0;
+            }
+        }
+        let lowest = *points
+            .iter()
+            .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
+            .expect("the best is a point");
+        round += 1;
+        if lowest.chi2 >= star.chi2 || round > REFINE_ROUNDS {
+            break;
+        }
+        let (psi, chi2) = golden_section(
+            &chi2_at,
+            lowest.psi_deg - FINE_STEP_DEG,
+            lowest.psi_deg + FINE_STEP_DEG,
+            GOLDEN_STEPS,
+        )?;
+        star = if chi2 < lowest.chi2 {
+            ProfilePoint {
+                psi_deg: psi,
                 chi2,
                 quick: false,
-            });
-            if chi2 > limit {
-                break;
             }
-            k += 1.0;
-        }
+        } else {
+            lowest
+        };
     }
     // Coarse points far from the best: their quick χ² is at least the converged one, so one within the
     // threshold is consistent for certain (one just above it might be too: a limit of the search).

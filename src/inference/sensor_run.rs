@@ -3,7 +3,8 @@
 //! (twice when only its tremor windows are fitted: once for the labels, once for the spectra; both streamed),
 //! the sensor's cross-spectra, then [`infer_sensor`] with its mounting, and the warnings of the run.
 //!
-//! Messages name the command line's options (`--sensor`, `--posture`, `--sensor-distance-m`, `--mounting`,
+//! Messages name the command line's options (`--sensor`, `--posture`, `--sensor-distance-m`,
+//! `--sensor-offset-m`, `--mounting`,
 //! `--windows`, `--model`), as [`Error::Usage`]'s `option` where they are usage errors, so that another caller
 //! can name its own parameters.
 
@@ -11,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use super::Inference;
 use super::InferenceSettings;
-use super::sensor::{SensorSite, parse_mounting};
+use super::sensor::{SensorSite, parse_mounting, parse_offset};
 use super::sensor_fit::{GRAVITY_TOLERANCE_DEG, Mounting, SensorReport, SensorSetup, infer_sensor};
 use super::sensor_spectrum::{WindowSelection, sensor_spectrum};
 use crate::error::{Error, Location, Result};
@@ -28,6 +29,9 @@ pub struct SensorRequest<'a> {
     pub site: &'a str,
     /// The sensor's distance from its segment's proximal joint centre (m); `None`: the site's default.
     pub distance_m: Option<f64>,
+    /// The sensor's offset from its segment's long axis, `x,y,z` (m) in the segment's link frame
+    /// ([`parse_offset`]); `None`: on the axis.
+    pub offset_m: Option<&'a str>,
     /// The sensor's axes in the segment's link frame (`+x,+y,+z`, ...), or `unknown`.
     pub mounting: &'a str,
     /// The samples fitted: `all`, or `tremor` (the windows `tremorplan tremor` labels tremor).
@@ -63,6 +67,7 @@ pub struct SensorRun {
 /// let request = SensorRequest {
 ///     site: "watch",
 ///     distance_m: None,
+///     offset_m: None,
 ///     mounting: "unknown",
 ///     windows: "all",
 ///     gyro_units: None,
@@ -84,6 +89,7 @@ pub struct SensorRun {
 /// let mut request = SensorRequest {
 ///     site: "ankle",
 ///     distance_m: None,
+///     offset_m: None,
 ///     mounting: "unknown",
 ///     windows: "all",
 ///     gyro_units: None,
@@ -98,6 +104,9 @@ pub struct SensorRun {
 /// assert!(run(&request, Some(999)).unwrap_err().to_string().contains("out of range"));
 /// request.distance_m = Some(0.9);
 /// assert!(run(&request, Some(3)).unwrap_err().to_string().starts_with("--sensor-distance-m: "));
+/// request.distance_m = None;
+/// request.offset_m = Some("0.02,0");
+/// assert!(run(&request, Some(3)).unwrap_err().to_string().starts_with("--sensor-offset-m: "));
 /// ```
 pub fn infer_sensor_recording(
     model: &Model,
@@ -145,6 +154,10 @@ pub fn infer_sensor_recording(
     chain
         .segment_point(site.segment(), distance_m)
         .map_err(|e| Error::usage("--sensor-distance-m", e.to_string()))?;
+    let offset_m = match request.offset_m {
+        Some(text) => parse_offset(text)?,
+        None => nalgebra::Vector3::zeros(),
+    };
     let mounting = if request.mounting.trim().eq_ignore_ascii_case("unknown") {
         Mounting::Unknown
     } else {
@@ -193,6 +206,7 @@ pub fn infer_sensor_recording(
     let setup = SensorSetup {
         site,
         distance_m,
+        offset_m,
         mounting,
     };
     let (inference, report) = infer_sensor(model, &spectrum, &setup, &posture, settings, request.windows)?;

@@ -46,7 +46,7 @@ fn lerp(a: &[f64; N_DOF], b: &[f64; N_DOF], w: f64) -> Vec7 {
 /// rad/s, specific force m/s²) in the sensor's axes, through the nonlinear kinematics.
 pub fn reading(chain: &Chain, sensor: &SensorModel, q: &Vec7, qd: &Vec7, qdd: &Vec7) -> Result<([f64; 3], [f64; 3])> {
     let seg = sensor.site.segment();
-    let local = chain.segment_point(seg, sensor.distance_m)?;
+    let local = sensor.local_point(chain)?;
     let (jv, jw) = chain.local_point_jacobian(q, seg, &local);
     let r: Matrix3<f64> = chain.segment_rotation(q, seg) * sensor.mounting;
     let w = jw * qd;

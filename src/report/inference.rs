@@ -173,10 +173,9 @@ fn sensor_section(md: &mut String, s: &SensorReport) {
     writeln!(md, "## What the sensor could and could not tell\n").unwrap();
     writeln!(
         md,
-        "A sensor on the {} at {:.3} m from its proximal joint centre; channels {}; {} samples ({:.1} s, {} Welch \
-         segments, {:.1} effective) at {} Hz.\n",
+        "A sensor on the {} {}; channels {}; {} samples ({:.1} s, {} Welch segments, {:.1} effective) at {} Hz.\n",
         s.site.name(),
-        s.distance_m,
+        s.placement(),
         s.channels.join(", "),
         s.windows,
         s.used_s,

@@ -193,10 +193,9 @@ fn sensor_section(s: &crate::inference::sensor_fit::SensorReport) -> String {
     let mut out = String::new();
     write!(
         out,
-        "<p>A sensor on the {} at {:.3} m from its proximal joint centre; channels {}; {} ({:.1} s of samples, {} \
-         Welch segments) at {} Hz.</p>\n",
+        "<p>A sensor on the {} {}; channels {}; {} ({:.1} s of samples, {} Welch segments) at {} Hz.</p>\n",
         escape(s.site.name()),
-        s.distance_m,
+        escape(&s.placement()),
         escape(&s.channels.join(", ")),
         escape(&s.windows),
         s.used_s,

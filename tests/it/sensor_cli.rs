@@ -76,6 +76,29 @@ fn simulated_watch_through_infer() {
     });
     println!("PT: {pt}");
     assert!(own || group, "PT {pt}");
+    // The model is exact for a synthetic recording: the profiled mounting fits it to the noise, and the reported
+    // mounting is the lowest χ² of its own profile (the quick search alone once stopped 4° off a sharp minimum:
+    // reduced χ² 51, PT's estimate 0.037 MVC).
+    let reduced = fit["inference"]["reduced_chi2"].as_f64().unwrap();
+    let m = &fit["sensor"]["mounting"];
+    let best = m["psi_deg"].as_f64().unwrap();
+    let profile = m["profile"].as_array().unwrap();
+    let at_best = profile
+        .iter()
+        .find(|p| (p["psi_deg"].as_f64().unwrap() - best).abs() < 1e-9)
+        .unwrap()["chi2"]
+        .as_f64()
+        .unwrap();
+    let lowest = profile
+        .iter()
+        .map(|p| p["chi2"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    println!("reduced χ² {reduced:.2}; ψ {best:.2}°, χ² {at_best:.1}, lowest in the profile {lowest:.1}");
+    assert!(reduced < 2.0, "reduced χ² {reduced}");
+    assert!(
+        at_best <= lowest,
+        "the best ψ's χ² {at_best} above the profile's {lowest}"
+    );
     let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
     assert!(md.contains("## What the sensor could and could not tell"), "{md}");
     assert!(md.contains("it cannot see WFE, WRUD at all"), "{md}");
@@ -117,6 +140,95 @@ fn simulated_watch_through_infer() {
     };
     assert_eq!(row("WFE"), "0", "the watch cannot see wrist flexion");
     assert_eq!(row("EFE"), "100", "the watch sees elbow flexion");
+}
+
+/// A watch 2 cm behind the forearm's axis (the dorsal wrist, `-0.02,0,0`): pronation–supination then moves it
+/// tangentially. Simulated with the offset (PT 0.1 MVC, posture 4, 30 dB), the fit with the same offset fits to the
+/// noise and covers PT; the fit that puts the watch on the axis fits worse. fit.md says where the watch sat.
+#[test]
+fn a_watch_off_the_forearm_axis() {
+    let dir = common::scratch_dir("sensor-cli-offset");
+    let csv = dir.join("watch.csv");
+    let csv_s = csv.to_str().unwrap();
+    let o = tremorplan(&[
+        "simulate",
+        "--muscles",
+        "PT=0.1",
+        "--posture",
+        "4",
+        "--snr-db",
+        "30",
+        "--duration-s",
+        "40",
+        "--sensor",
+        "forearm",
+        "--mounting",
+        "-y,+x,+z",
+        "--sensor-offset-m=-0.02,0,0",
+        "-o",
+        csv_s,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let fit_with = |offset: Option<&str>, name: &str| {
+        let out = dir.join(name);
+        let mut args = vec![
+            "infer",
+            csv_s,
+            "--sensor",
+            "forearm",
+            "--posture",
+            "4",
+            "--band",
+            "4:10",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let flag = offset.map(|o| format!("--sensor-offset-m={o}"));
+        if let Some(f) = &flag {
+            args.push(f);
+        }
+        let o = tremorplan(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let fit: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+        let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
+        (fit, md)
+    };
+    let (with, md) = fit_with(Some("-0.02,0,0"), "with");
+    let (without, _) = fit_with(None, "without");
+    let reduced = |f: &serde_json::Value| f["inference"]["reduced_chi2"].as_f64().unwrap();
+    let pt = |f: &serde_json::Value| {
+        let m = f["inference"]["muscles"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["muscle"] == "PT")
+            .unwrap()
+            .clone();
+        (
+            m["min_mvc"].as_f64().unwrap(),
+            m["amplitude_mvc"].as_f64().unwrap(),
+            m["max_mvc"].as_f64().unwrap(),
+        )
+    };
+    println!("with the offset: reduced χ² {:.2}, PT {:?}", reduced(&with), pt(&with));
+    println!(
+        "on the axis: reduced χ² {:.2}, PT {:?}",
+        reduced(&without),
+        pt(&without)
+    );
+    assert_eq!(with["sensor"]["offset_m"], serde_json::json!([-0.02, 0.0, 0.0]));
+    assert!(reduced(&with) < 2.0, "reduced χ² {}", reduced(&with));
+    let (lo, _, hi) = pt(&with);
+    assert!(lo <= 0.1 && 0.1 <= hi, "PT {:?}", pt(&with));
+    assert!(
+        reduced(&without) > 2.0 * reduced(&with),
+        "the axis fits as well as the offset"
+    );
+    assert!(
+        md.contains("0.020 m off the segment's long axis (-0.020, 0.000, 0.000 m in its link frame)"),
+        "{md}"
+    );
 }
 
 /// Bad input: each a typed error with exit 2 and a message naming what was expected.
@@ -199,6 +311,36 @@ fn bad_sensor_input_is_a_typed_error() {
                 out,
             ],
             &["--sensor-distance-m", "off the segment"],
+        ),
+        (
+            vec![
+                "infer",
+                g,
+                "--sensor",
+                "forearm",
+                "--posture",
+                "4",
+                "--sensor-offset-m",
+                "0.02,0",
+                "--out",
+                out,
+            ],
+            &["--sensor-offset-m", "three numbers x,y,z"],
+        ),
+        (
+            vec![
+                "simulate",
+                "--muscles",
+                "PT=0.1",
+                "--posture",
+                "4",
+                "--sensor",
+                "forearm",
+                "--sensor-offset-m=0.3,0,0",
+                "-o",
+                never,
+            ],
+            &["--sensor-offset-m", "off the limb"],
         ),
         (
             vec![

@@ -98,6 +98,60 @@ fn sensor_map_matches_nonlinear_kinematics() {
     }
 }
 
+/// A sensor off its segment's long axis by `o`: every joint that moves the segment adds `axis × (R o)` to the
+/// point's velocity, so at 6 Hz the watch's FPS column of the accelerometer gains exactly −ω² (FPS axis × R o),
+/// whose length is ω² |o| for an offset across the forearm (the FPS axis is the forearm's long axis); the
+/// gyroscope and the wrist's columns (the forearm does not move with the wrist) do not change. The nonlinear
+/// reading agrees with H for the offset sensor too (as in `sensor_map_matches_nonlinear_kinematics`).
+#[test]
+fn an_offset_sensor_sees_pronation_as_motion() {
+    let model = common::default_model();
+    let chain = model.chain.as_ref().unwrap();
+    let q0 = model.postures[POSTURE].angles_rad;
+    let f = 6.0;
+    let w = 2.0 * std::f64::consts::PI * f;
+    let on_axis = SensorModel::new(SensorSite::Forearm, 0.2, Matrix3::identity(), true);
+    let offset = nalgebra::Vector3::new(-0.02, 0.0, 0.0);
+    let off_axis = on_axis.with_offset(offset);
+    let (h0, h1) = (
+        on_axis.map(chain, &q0, f).unwrap(),
+        off_axis.map(chain, &q0, f).unwrap(),
+    );
+    let fps = 4;
+    let change: Vec<f64> = (3..6).map(|r| (h1[(r, fps)] - h0[(r, fps)]).norm()).collect();
+    let length = change.iter().map(|c| c * c).sum::<f64>().sqrt();
+    println!(
+        "FPS column's accelerometer change {length:.4} m/s² per rad; ω² |o| = {:.4}",
+        w * w * offset.norm()
+    );
+    assert!((length - w * w * offset.norm()).abs() < 1e-9 * w * w, "{length}");
+    for k in 0..7 {
+        for r in 0..3 {
+            assert!((h1[(r, k)] - h0[(r, k)]).norm() < 1e-12, "gyroscope row {r} DOF {k}");
+        }
+    }
+    for k in [5, 6] {
+        for r in 0..6 {
+            assert_eq!(h1[(r, k)].norm(), 0.0, "the wrist's DOF {k} moves a forearm sensor");
+        }
+    }
+    // H against the nonlinear kinematics at the offset point (0.2° of FPS at 6 Hz, relative 2 %).
+    let amp = 0.2f64.to_radians();
+    let zero = Vec7::zeros();
+    let e = Vec7::from_fn(|i, _| if i == fps { 1.0 } else { 0.0 });
+    let (_, still) = reading(chain, &off_axis, &q0, &zero, &zero).unwrap();
+    let (_, acc) = reading(chain, &off_axis, &(q0 + e * amp), &zero, &(e * (-amp * w * w))).unwrap();
+    let scale = (3..6).map(|r| h1[(r, fps)].norm()).fold(0.0, f64::max) * amp;
+    for i in 0..3 {
+        let (predicted, measured) = (h1[(3 + i, fps)].re * amp, acc[i] - still[i]);
+        println!("axis {i}: H {predicted:.5}, nonlinear {measured:.5}");
+        assert!(
+            (predicted - measured).abs() <= 0.02 * scale,
+            "{predicted} vs {measured}"
+        );
+    }
+}
+
 /// What each sensor can see, from H: the watch (forearm, gyroscope + accelerometer) has rank 5 and cannot see
 /// WFE or WRUD; a gyroscope alone on the forearm rank 3; the hand sensor rank 6 of 7, every DOF partly
 /// visible, one combination of rotations invisible.
@@ -192,6 +246,7 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
         let setup = SensorSetup {
             site,
             distance_m: distance,
+            offset_m: nalgebra::Vector3::zeros(),
             mounting: Mounting::Unknown,
         };
         let (fit, report) = infer_sensor(model, &spectrum, &setup, &posture, &s, "all").unwrap();

@@ -225,6 +225,26 @@ impl Error {
         }
     }
 
+    /// The same error, an [`Error::UnknownName`] placed at `location` (where the name was read); any other
+    /// error unchanged.
+    ///
+    /// ```
+    /// use tremorplan::error::{Error, Location};
+    /// let e = Error::unknown("segment", "shin", ["hand"], None).located(Location::at("spec.toml", 3, 11));
+    /// assert!(e.to_string().starts_with("spec.toml:3:11: unknown segment `shin`"), "{e}");
+    /// ```
+    pub fn located(self, location: Location) -> Self {
+        match self {
+            Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
+                location: Some(location),
+                kind,
+                name,
+                valid,
+            },
+            other => other,
+        }
+    }
+
     /// A [`Error::Usage`] for a command-line option.
     pub fn usage(option: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Usage {

@@ -670,15 +670,7 @@ fn scenario_postures(spec: &Spec, model: &Model) -> Result<Vec<usize>> {
         .iter()
         .map(|r| resolve_posture(model, r))
         .collect::<Result<_>>()
-        .map_err(|e| match e {
-            Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
-                location: Some(spec.postures_location.clone()),
-                kind,
-                name,
-                valid,
-            },
-            other => other,
-        })
+        .map_err(|e| e.located(spec.postures_location.clone()))
 }
 
 /// A robust design keeps every subject's residual terms in memory: refuse it, with the estimate, before

@@ -17,41 +17,41 @@ fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// A synthetic watch recording (PT 0.1 MVC, posture 4, 30 dB, jittered time stamps, mounting a quarter turn
-/// about z), fitted with the mounting unknown: PT's interval (or its group's) holds 0.1 MVC, and fit.json
-/// says the watch cannot see WFE and WRUD.
-#[test]
-fn simulated_watch_through_infer() {
-    let dir = common::scratch_dir("sensor-cli-watch");
+/// `simulate` of PT 0.1 MVC in posture 4 on a watch (the forearm): the start of every simulated recording here.
+const WATCH_PT: [&str; 7] = [
+    "simulate",
+    "--muscles",
+    "PT=0.1",
+    "--posture",
+    "4",
+    "--sensor",
+    "forearm",
+];
+
+/// `dir/watch.csv`: a synthetic watch recording of PT 0.1 MVC in posture 4 (30 dB, 40 s, mounting a quarter turn
+/// about z), with `extra` options of `simulate`.
+fn simulated_watch(dir: &Path, extra: &[&str]) -> std::path::PathBuf {
     let csv = dir.join("watch.csv");
-    let o = tremorplan(&[
-        "simulate",
-        "--muscles",
-        "PT=0.1",
-        "--posture",
-        "4",
+    let mut args = WATCH_PT.to_vec();
+    args.extend_from_slice(&[
         "--snr-db",
         "30",
         "--duration-s",
         "40",
-        "--sensor",
-        "forearm",
         "--mounting",
         "-y,+x,+z",
-        "--jitter",
-        "watch",
         "-o",
         csv.to_str().unwrap(),
     ]);
+    args.extend_from_slice(extra);
+    let o = tremorplan(&args);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let text = std::fs::read_to_string(&csv).unwrap();
-    assert!(
-        text.starts_with("time_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,acc_x_m_s2"),
-        "{}",
-        &text[..80]
-    );
-    let out = dir.join("infer");
-    let o = tremorplan(&[
+    csv
+}
+
+/// fit.json of `infer CSV --sensor forearm --posture 4 --band 4:10 --out OUT` with `extra` options.
+fn inferred_watch(csv: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
         "infer",
         csv.to_str().unwrap(),
         "--sensor",
@@ -62,9 +62,28 @@ fn simulated_watch_through_infer() {
         "4:10",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = tremorplan(&args);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let fit: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap()
+}
+
+/// A synthetic watch recording (PT 0.1 MVC, posture 4, 30 dB, jittered time stamps, mounting a quarter turn
+/// about z), fitted with the mounting unknown: PT's interval (or its group's) holds 0.1 MVC, and fit.json
+/// says the watch cannot see WFE and WRUD.
+#[test]
+fn simulated_watch_through_infer() {
+    let dir = common::scratch_dir("sensor-cli-watch");
+    let csv = simulated_watch(&dir, &["--jitter", "watch"]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        text.starts_with("time_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,acc_x_m_s2"),
+        "{}",
+        &text[..80]
+    );
+    let out = dir.join("infer");
+    let fit = inferred_watch(&csv, &out, &[]);
     let invisible = &fit["sensor"]["identifiability"]["invisible"];
     assert_eq!(invisible, &serde_json::json!(["WFE", "WRUD"]));
     let muscles = fit["inference"]["muscles"].as_array().unwrap();
@@ -148,54 +167,14 @@ fn simulated_watch_through_infer() {
 #[test]
 fn a_watch_off_the_forearm_axis() {
     let dir = common::scratch_dir("sensor-cli-offset");
-    let csv = dir.join("watch.csv");
-    let csv_s = csv.to_str().unwrap();
-    let o = tremorplan(&[
-        "simulate",
-        "--muscles",
-        "PT=0.1",
-        "--posture",
-        "4",
-        "--snr-db",
-        "30",
-        "--duration-s",
-        "40",
-        "--sensor",
-        "forearm",
-        "--mounting",
-        "-y,+x,+z",
-        "--sensor-offset-m=-0.02,0,0",
-        "-o",
-        csv_s,
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let fit_with = |offset: Option<&str>, name: &str| {
+    let csv = simulated_watch(&dir, &["--sensor-offset-m=-0.02,0,0"]);
+    let fit_with = |extra: &[&str], name: &str| {
         let out = dir.join(name);
-        let mut args = vec![
-            "infer",
-            csv_s,
-            "--sensor",
-            "forearm",
-            "--posture",
-            "4",
-            "--band",
-            "4:10",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        let flag = offset.map(|o| format!("--sensor-offset-m={o}"));
-        if let Some(f) = &flag {
-            args.push(f);
-        }
-        let o = tremorplan(&args);
-        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        let fit: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
-        let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
-        (fit, md)
+        let fit = inferred_watch(&csv, &out, extra);
+        (fit, std::fs::read_to_string(out.join("fit.md")).unwrap())
     };
-    let (with, md) = fit_with(Some("-0.02,0,0"), "with");
-    let (without, _) = fit_with(None, "without");
+    let (with, md) = fit_with(&["--sensor-offset-m=-0.02,0,0"], "with");
+    let (without, _) = fit_with(&[], "without");
     let reduced = |f: &serde_json::Value| f["inference"]["reduced_chi2"].as_f64().unwrap();
     let pt = |f: &serde_json::Value| {
         let m = f["inference"]["muscles"]
@@ -252,6 +231,13 @@ fn bad_sensor_input_is_a_typed_error() {
     let out = out.to_str().unwrap();
     let never = dir.join("never.csv");
     let never = never.to_str().unwrap();
+    // `simulate` of PT in posture 4 on a watch, with `extra`, to a file that must never be written.
+    let simulate = |extra: &[&'static str]| {
+        let mut args = WATCH_PT.to_vec();
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", never]);
+        args
+    };
     let cases: Vec<(Vec<&str>, &[&str])> = vec![
         (
             vec!["infer", g, "--sensor", "ankle", "--posture", "4", "--out", out],
@@ -328,18 +314,7 @@ fn bad_sensor_input_is_a_typed_error() {
             &["--sensor-offset-m", "three numbers x,y,z"],
         ),
         (
-            vec![
-                "simulate",
-                "--muscles",
-                "PT=0.1",
-                "--posture",
-                "4",
-                "--sensor",
-                "forearm",
-                "--sensor-offset-m=0.3,0,0",
-                "-o",
-                never,
-            ],
+            simulate(&["--sensor-offset-m=0.3,0,0"]),
             &["--sensor-offset-m", "off the limb"],
         ),
         (
@@ -356,19 +331,7 @@ fn bad_sensor_input_is_a_typed_error() {
             &["gyro"],
         ),
         (
-            vec![
-                "simulate",
-                "--muscles",
-                "PT=0.1",
-                "--posture",
-                "4",
-                "--sensor",
-                "forearm",
-                "--jitter",
-                "often",
-                "-o",
-                never,
-            ],
+            simulate(&["--jitter", "often"]),
             &["--jitter: unknown time-stamp jitter `often`; valid: none, watch"],
         ),
     ];

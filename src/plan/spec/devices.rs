@@ -359,15 +359,7 @@ fn parse_mass(keys: &Keys) -> Result<(Mass, String)> {
 /// the segment is checked against the model's chain when the device is compiled).
 fn segment_point(keys: &Keys) -> Result<(Segment, f64)> {
     let seg_s = keys.require::<String>("segment", "a segment name", "upper_arm, forearm or hand")?;
-    let segment = Segment::parse(seg_s.get_ref()).map_err(|e| match e {
-        Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
-            location: Some(keys.loc(&seg_s)),
-            kind,
-            name,
-            valid,
-        },
-        other => other,
-    })?;
+    let segment = Segment::parse(seg_s.get_ref()).map_err(|e| e.located(keys.loc(&seg_s)))?;
     let dist_s = keys.require::<f64>("distance_m", "a number (m)", "from the segment's proximal joint, m")?;
     let distance_m = *dist_s.get_ref();
     if !(distance_m.is_finite() && distance_m >= 0.0) {
@@ -470,15 +462,7 @@ fn parse_absorber(keys: &Keys) -> Result<(Absorber, String)> {
 
 fn parse_gyroscope(keys: &Keys) -> Result<(Gyroscope, String)> {
     let segment = match keys.get::<String>("segment", "a segment name")? {
-        Some(s) => Segment::parse(s.get_ref()).map_err(|e| match e {
-            Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
-                location: Some(keys.loc(&s)),
-                kind,
-                name,
-                valid,
-            },
-            other => other,
-        })?,
+        Some(s) => Segment::parse(s.get_ref()).map_err(|e| e.located(keys.loc(&s)))?,
         None => Segment::Hand,
     };
     let dist = keys.require::<f64>(

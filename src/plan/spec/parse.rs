@@ -413,33 +413,16 @@ fn parse_population(
     };
     let sources = match &p.sources {
         None => Source::ALL.to_vec(),
-        Some(s) => Source::parse_list(&s.get_ref().items().join(",")).map_err(|e| match e {
-            Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
-                location: Some(ctx.loc(s)),
-                kind,
-                name,
-                valid,
-            },
-            other => ctx.invalid(s, other.to_string()),
-        })?,
+        Some(s) => Source::parse_list(&s.get_ref().items().join(",")).map_err(|e| located(ctx, s, e))?,
     };
     // Named like the CLI's --body-size and --moment-arm-spread, with the same words and the same defaults.
-    let located = |at: &Spanned<String>, e: Error| match e {
-        Error::UnknownName { kind, name, valid, .. } => Error::UnknownName {
-            location: Some(ctx.loc(at)),
-            kind,
-            name,
-            valid,
-        },
-        other => ctx.invalid(at, other.to_string()),
-    };
     let body_size = match &p.body_size {
         None => Default::default(),
-        Some(b) => crate::cohort::BodySize::parse(b.get_ref()).map_err(|e| located(b, e))?,
+        Some(b) => crate::cohort::BodySize::parse(b.get_ref()).map_err(|e| located(ctx, b, e))?,
     };
     let moment_arm_spread = match &p.moment_arm_spread {
         None => Default::default(),
-        Some(m) => crate::cohort::MomentArmSpread::parse(m.get_ref()).map_err(|e| located(m, e))?,
+        Some(m) => crate::cohort::MomentArmSpread::parse(m.get_ref()).map_err(|e| located(ctx, m, e))?,
     };
     Ok(Some(Population {
         subjects,
@@ -449,6 +432,14 @@ fn parse_population(
         body_size,
         moment_arm_spread,
     }))
+}
+
+/// An unknown name placed where the spec gives it; any other error of a value, at that value.
+fn located<T>(ctx: &Ctx, at: &Spanned<T>, e: Error) -> Error {
+    match e {
+        e @ Error::UnknownName { .. } => e.located(ctx.loc(at)),
+        other => ctx.invalid(at, other.to_string()),
+    }
 }
 
 fn parse_devices(ctx: &Ctx, raw: &[Spanned<RawTable>]) -> Result<Vec<DeviceSpec>> {

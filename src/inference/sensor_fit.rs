@@ -6,9 +6,7 @@
 //! patient held, that leaves one angle ψ of the mounting free (a turn about the vertical,
 //! [`super::sensor::gravity_mounting`]). ψ is a nuisance parameter, profiled: χ²(ψ) of the fit on a grid of
 //! [`COARSE_STEPS`] values and refined by golden-section search about the best (both with a quick fit: two
-//! alternating rounds), then scanned in [`FINE_STEP_DEG`] steps on both sides with the full fit; where the scan
-//! finds a lower χ² than the best, the best moves there (golden section of the full fit) and the scan is
-//! repeated, at most [`REFINE_ROUNDS`] times. Every ψ
+//! alternating rounds), then scanned in [`FINE_STEP_DEG`] steps on both sides with the full fit. Every ψ
 //! whose χ² lies within the intervals' threshold Δ of the best is consistent with the recording; each
 //! muscle's interval is the union of its intervals at the best ψ and at the two ends of the consistent
 //! range (each taken at its own χ²_min + Δ ≥ the best's: conservative), and so is each group's. Without an
@@ -40,10 +38,6 @@ pub const GOLDEN_STEPS: usize = 6;
 
 /// The scan's step about the best ψ (degrees).
 pub const FINE_STEP_DEG: f64 = 4.0;
-
-/// How many times the best ψ may move to a lower χ² found by the scan (module docs) before the profile is
-/// reported as it stands.
-pub const REFINE_ROUNDS: usize = 3;
 
 /// The widest scan on each side of the best ψ (degrees); coarse points beyond it whose quick χ² is within the
 /// threshold are consistent too, and their intervals join the union.
@@ -337,63 +331,33 @@ fn profile_mounting(
         .expect("a grid");
     // Golden-section search of the quick χ² in [best − step, best + step].
     let step = 360.0 / COARSE_STEPS as f64;
-    let (psi_quick, _) = golden_section(&quick_at, best.0 - step, best.0 + step, GOLDEN_STEPS)?;
-    let mut star = ProfilePoint {
-        psi_deg: psi_quick,
-        chi2: chi2_at(psi_quick)?,
+    let (psi_star, _) = golden_section(&quick_at, best.0 - step, best.0 + step, GOLDEN_STEPS)?;
+    let star = ProfilePoint {
+        psi_deg: psi_star,
+        chi2: chi2_at(psi_star)?,
         quick: false,
     };
-    // The quick χ² only bounds the full one, and near a sharp minimum (a clean recording pins ψ to a degree or
-    // two) its search can land a few degrees off: when the full scan finds a lower χ² than the best, the best
-    // moves there (golden section of the full χ² about that point) and the scan is repeated about it.
-    let mut points;
-    let mut best_inference;
-    let mut limit;
-    let mut round = 0;
-    loop {
-        best_inference = infer_with_sets(model, &[observe(mounting_at(star.psi_deg))?], settings, &[])?.0;
-        limit = best_inference.chi2_min.min(star.chi2) + best_inference.threshold;
-        points = vec![star];
-        // Scan both sides until χ² leaves the threshold.
-        for side in [-1.0, 1.0] {
-            let mut k = 1.0;
-            while k * FINE_STEP_DEG <= FINE_SPAN_DEG {
-                let psi_deg = wrap_deg(star.psi_deg + side * k * FINE_STEP_DEG);
-                let chi2 = chi2_at(psi_deg)?;
-                points.push(ProfilePoint {
-                    psi_deg,
-                    chi2,
-                    quick: false,
-                });
-                if chi2 > limit {
-                    break;
-                }
-                k += 1.0;
-            }
-        }
-        let lowest = *points
-            .iter()
-            .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
-            .expect("the best is a point");
-        round += 1;
-        if lowest.chi2 >= star.chi2 || round > REFINE_ROUNDS {
-            break;
-        }
-        let (psi, chi2) = golden_section(
-            &chi2_at,
-            lowest.psi_deg - FINE_STEP_DEG,
-            lowest.psi_deg + FINE_STEP_DEG,
-            GOLDEN_STEPS,
-        )?;
-        star = if chi2 < lowest.chi2 {
-            ProfilePoint {
-                psi_deg: psi,
+    let mut points = vec![star];
+    let (best_inference, _) = infer_with_sets(model, &[observe(mounting_at(star.psi_deg))?], settings, &[])?;
+    let limit = best_inference.chi2_min.min(star.chi2) + best_inference.threshold;
+    // Scan both sides until χ² leaves the threshold. (The scan may find a lower χ² than the best, which the quick
+    // search can miss by a few degrees when a clean recording pins ψ sharply; moving the best there lowered the
+    // synthetic study's coverage, README "Wearable sensors": a global search of ψ is left to do.)
+    for side in [-1.0, 1.0] {
+        let mut k = 1.0;
+        while k * FINE_STEP_DEG <= FINE_SPAN_DEG {
+            let psi_deg = wrap_deg(star.psi_deg + side * k * FINE_STEP_DEG);
+            let chi2 = chi2_at(psi_deg)?;
+            points.push(ProfilePoint {
+                psi_deg,
                 chi2,
                 quick: false,
+            });
+            if chi2 > limit {
+                break;
             }
-        } else {
-            lowest
-        };
+            k += 1.0;
+        }
     }
     // Coarse points far from the best: their quick χ² is at least the converged one, so one within the
     // threshold is consistent for certain (one just above it might be too: a limit of the search).

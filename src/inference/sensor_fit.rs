@@ -7,9 +7,10 @@
 //! [`super::sensor::gravity_mounting`]). ψ is a nuisance parameter, profiled: χ²(ψ) of the fit on a grid of
 //! [`COARSE_STEPS`] values and refined by golden-section search about the best (both with a quick fit: two
 //! alternating rounds), then scanned in [`FINE_STEP_DEG`] steps on both sides with the full fit. Every ψ
-//! whose χ² lies within the intervals' threshold Δ of the best is consistent with the recording; each
-//! muscle's interval is the union of its intervals at the best ψ and at the two ends of the consistent
-//! range (each taken at its own χ²_min + Δ ≥ the best's: conservative), and so is each group's. Without an
+//! whose χ² lies within the intervals' threshold Δ of the search's best is consistent with the recording; the
+//! fit reported is the one of the lowest χ² the scan found (the quick search can stop a few degrees off a sharp
+//! minimum); each muscle's interval is the union of its intervals there, at the search's best and at the two
+//! ends of the consistent range (each taken at its own χ²_min + Δ: conservative), and so is each group's. Without an
 //! accelerometer, gravity cannot pin the mounting down: the mounting must then be given.
 //!
 //! **A given mounting.** The measured gravity is compared with the one the posture and the mounting predict:
@@ -340,9 +341,7 @@ fn profile_mounting(
     let mut points = vec![star];
     let (best_inference, _) = infer_with_sets(model, &[observe(mounting_at(star.psi_deg))?], settings, &[])?;
     let limit = best_inference.chi2_min.min(star.chi2) + best_inference.threshold;
-    // Scan both sides until χ² leaves the threshold. (The scan may find a lower χ² than the best, which the quick
-    // search can miss by a few degrees when a clean recording pins ψ sharply; moving the best there lowered the
-    // synthetic study's coverage, README "Wearable sensors": a global search of ψ is left to do.)
+    // Scan both sides until χ² leaves the threshold.
     for side in [-1.0, 1.0] {
         let mut k = 1.0;
         while k * FINE_STEP_DEG <= FINE_SPAN_DEG {
@@ -412,6 +411,30 @@ fn profile_mounting(
             ends.push(pick);
         }
     }
+    // The quick search can stop a few degrees off a sharp minimum (a clean recording pins ψ to a degree or two):
+    // the lowest χ² of the full scan is then the fit reported, and the intervals at the search's best join the
+    // union with the ends' (so that the intervals stay at least as wide as the search's own: moving the best
+    // alone lowered the synthetic study's coverage, README "Wearable sensors").
+    let lowest = *points
+        .iter()
+        .filter(|p| !p.quick)
+        .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
+        .expect("the best is a point");
+    let (reported, best_inference) = if lowest.chi2 < star.chi2 {
+        match infer_with_sets(model, &[observe(mounting_at(lowest.psi_deg))?], settings, &[]) {
+            Ok((at_lowest, _)) => {
+                if !ends.contains(&star.psi_deg) {
+                    ends.push(star.psi_deg);
+                }
+                (lowest, at_lowest)
+            }
+            Err(Error::Solver(_)) => (star, best_inference),
+            Err(e) => return Err(e),
+        }
+    } else {
+        (star, best_inference)
+    };
+    ends.retain(|&p| p != reported.psi_deg);
     let sets: Vec<Vec<usize>> = best_inference.groups.iter().map(|g| g.indices.clone()).collect();
     // An end whose interval programs the solver cannot finish is left out of the union (the scan's next
     // point inward is used instead).
@@ -447,13 +470,17 @@ fn profile_mounting(
         }
     }
     let mut all_consistent = consistent.clone();
-    all_consistent.push(star.psi_deg);
+    for p in [star.psi_deg, reported.psi_deg] {
+        if !all_consistent.contains(&p) {
+            all_consistent.push(p);
+        }
+    }
     all_consistent.sort_by(f64::total_cmp);
-    let m = mounting_at(star.psi_deg);
+    let m = mounting_at(reported.psi_deg);
     let report = MountingReport {
         given: false,
         mounting: rows(&m),
-        psi_deg: Some(star.psi_deg),
+        psi_deg: Some(reported.psi_deg),
         consistent_psi_deg: all_consistent,
         profile: points,
         gravity_measured_m_s2: Some([g.x, g.y, g.z]),

@@ -95,6 +95,34 @@ fn simulated_watch_through_infer() {
     });
     println!("PT: {pt}");
     assert!(own || group, "PT {pt}");
+    // The fit reported is the lowest χ² of the profile's full fits (the quick search's own best had fitted this
+    // recording at reduced χ² 51 with PT at 0.037 MVC), and its point estimate is near the truth.
+    let m = &fit["sensor"]["mounting"];
+    let best = m["psi_deg"].as_f64().unwrap();
+    let full: Vec<(f64, f64)> = m["profile"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["quick"] == false)
+        .map(|p| (p["psi_deg"].as_f64().unwrap(), p["chi2"].as_f64().unwrap()))
+        .collect();
+    let lowest = full
+        .iter()
+        .copied()
+        .fold((f64::NAN, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    println!(
+        "reported ψ {best:.2}°, reduced χ² {:.2}; lowest full χ² {:.1} at {:.2}°",
+        fit["inference"]["reduced_chi2"], lowest.1, lowest.0
+    );
+    assert!(
+        (best - lowest.0).abs() < 1e-9,
+        "reported ψ {best} is not the lowest χ² {lowest:?}"
+    );
+    let estimate = pt["amplitude_mvc"].as_f64().unwrap();
+    assert!(
+        (0.05..=0.15).contains(&estimate),
+        "PT's estimate {estimate} far from the planted 0.1"
+    );
     let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
     assert!(md.contains("## What the sensor could and could not tell"), "{md}");
     assert!(md.contains("it cannot see WFE, WRUD at all"), "{md}");

@@ -253,7 +253,10 @@ pub fn parse_offset(spec: &str) -> Result<Vector3<f64>> {
     };
     let parts: Vec<&str> = spec.split(',').map(str::trim).collect();
     if parts.len() != 3 {
-        return Err(bad(format!("{} parts, not three numbers", parts.len())));
+        return Err(bad(format!(
+            "{}, not three numbers",
+            crate::error::count(parts.len(), "part")
+        )));
     }
     let mut v = Vector3::zeros();
     for (i, part) in parts.iter().enumerate() {
@@ -295,7 +298,7 @@ pub fn parse_mounting(spec: &str) -> Result<Matrix3<f64>> {
     };
     let parts: Vec<&str> = spec.split(',').map(str::trim).collect();
     if parts.len() != 3 {
-        return Err(bad(format!("{} parts", parts.len())));
+        return Err(bad(crate::error::count(parts.len(), "part")));
     }
     let mut m = Matrix3::<f64>::zeros();
     for (c, p) in parts.iter().enumerate() {

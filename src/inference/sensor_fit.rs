@@ -8,10 +8,11 @@
 //! [`COARSE_STEPS`] values and refined by golden-section search about the best (both with a quick fit: two
 //! alternating rounds), then scanned in [`FINE_STEP_DEG`] steps on both sides with the full fit. Every ψ
 //! whose χ² lies within the intervals' threshold Δ of the search's best is consistent with the recording; the
-//! fit reported is the one of the lowest χ² the scan found (the quick search can stop a few degrees off a sharp
-//! minimum); each muscle's interval is the union of its intervals there, at the search's best and at the two
-//! ends of the consistent range (each taken at its own χ²_min + Δ: conservative), and so is each group's. Without an
-//! accelerometer, gravity cannot pin the mounting down: the mounting must then be given.
+//! fit reported is at the minimum of the full χ² within one scan step of the scan's lowest point (the quick
+//! search can stop a few degrees off a sharp minimum); each muscle's interval is the union of its intervals
+//! there, at the search's best and at the two ends of the consistent range (each taken at its own χ²_min + Δ:
+//! conservative), and so is each group's. Without an accelerometer, gravity cannot pin the mounting down: the
+//! mounting must then be given.
 //!
 //! **A given mounting.** The measured gravity is compared with the one the posture and the mounting predict:
 //! the angle between them says how far the forearm's (or the hand's) actual posture was from the one given
@@ -415,11 +416,27 @@ fn profile_mounting(
     // the lowest χ² of the full scan is then the fit reported, and the intervals at the search's best join the
     // union with the ends' (so that the intervals stay at least as wide as the search's own: moving the best
     // alone lowered the synthetic study's coverage, README "Wearable sensors").
-    let lowest = *points
+    let mut lowest = *points
         .iter()
         .filter(|p| !p.quick)
         .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
         .expect("the best is a point");
+    // The minimum lies within a scan step of the lowest point: a golden section of the full χ² there.
+    let (psi, chi2) = golden_section(
+        &chi2_at,
+        lowest.psi_deg - FINE_STEP_DEG,
+        lowest.psi_deg + FINE_STEP_DEG,
+        GOLDEN_STEPS,
+    )?;
+    if chi2 < lowest.chi2 {
+        lowest = ProfilePoint {
+            psi_deg: psi,
+            chi2,
+            quick: false,
+        };
+        points.push(lowest);
+        points.sort_by(|a, b| a.psi_deg.total_cmp(&b.psi_deg));
+    }
     let (reported, best_inference) = if lowest.chi2 < star.chi2 {
         match infer_with_sets(model, &[observe(mounting_at(lowest.psi_deg))?], settings, &[]) {
             Ok((at_lowest, _)) => {

@@ -96,7 +96,8 @@ fn simulated_watch_through_infer() {
     println!("PT: {pt}");
     assert!(own || group, "PT {pt}");
     // The fit reported is the lowest χ² of the profile's full fits (the quick search's own best had fitted this
-    // recording at reduced χ² 51 with PT at 0.037 MVC), and its point estimate is near the truth.
+    // recording at reduced χ² 51 with PT at 0.037 MVC; the scan's lowest point, 4° from it, at 2.5), and its point
+    // estimate is near the truth.
     let m = &fit["sensor"]["mounting"];
     let best = m["psi_deg"].as_f64().unwrap();
     let full: Vec<(f64, f64)> = m["profile"]
@@ -118,6 +119,9 @@ fn simulated_watch_through_infer() {
         (best - lowest.0).abs() < 1e-9,
         "reported ψ {best} is not the lowest χ² {lowest:?}"
     );
+    // The model is exact for a synthetic recording: at the minimum it fits to the noise.
+    let reduced = fit["inference"]["reduced_chi2"].as_f64().unwrap();
+    assert!(reduced < 2.0, "reduced χ² {reduced}");
     let estimate = pt["amplitude_mvc"].as_f64().unwrap();
     assert!(
         (0.05..=0.15).contains(&estimate),

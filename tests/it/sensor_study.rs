@@ -331,7 +331,7 @@ fn report(label: &str, t: &mut Tally) -> f64 {
 /// The study: 200 patients per sensor, each planted muscle covered with probability ≥ 95 %.
 const STUDY_PATIENTS: u64 = 200;
 
-/// Patients per sensor: `TREMORPLAN_SENSOR_STUDY_PATIENTS` when set (200 is the study: about 18
+/// Patients per sensor: `TREMORPLAN_SENSOR_STUDY_PATIENTS` when set (200 is the study: about 20
 /// CPU-minutes for both sensors), else 20 at full size (`TREMORPLAN_FULL_TESTS=1`: what `.ci/run` affords within
 /// its 20 minutes) and 1 by default so that `cargo test` stays quick (the smaller runs are the study's first
 /// patients).
@@ -348,8 +348,8 @@ fn patients() -> u64 {
     }
 }
 
-/// The coverage bound: 95 % (the issue's) for the study of 200 patients or more (measured 96.3 % for the watch and
-/// 95.8 % for the hand sensor); for fewer, 95 % less three binomial standard deviations of the `n` planted
+/// The coverage bound: 95 % (the issue's) for the study of 200 patients or more (measured 97.0 % for the watch and
+/// 96.3 % for the hand sensor); for fewer, 95 % less three binomial standard deviations of the `n` planted
 /// muscles (a run of the study's first patients cannot measure 95 % to better than that; at 20 patients, about
 /// 60 planted muscles, the bound is about 86.6 %).
 fn bound(n: usize) -> f64 {

@@ -223,6 +223,19 @@ def pieces_of(active, ranges, grid=None):
     return boxes
 
 
+def piece_frame(box_lo, box_hi, centre, half, spanned):
+    """A piece's box in global normalized coordinates (glo, ghi over all 7) and its local frame over the spanned
+    coordinates: x_local = (x - b) / a."""
+    glo = (np.array(box_lo) - centre) / half
+    ghi = (np.array(box_hi) - centre) / half
+    return glo, ghi, 0.5 * (ghi - glo)[spanned], 0.5 * (ghi + glo)[spanned]
+
+
+def in_box(x, glo, ghi):
+    """Which rows of x (N x 7, global normalized) lie in the closed box [glo, ghi] (1e-12 slack)."""
+    return np.all((x >= glo - 1e-12) & (x <= ghi + 1e-12), axis=1)
+
+
 def valid_samples(data, m, spanned, wrap_failure_m):
     """Which samples of muscle ``m`` count (step 4): ``data`` = (L, L without wrapping, moment arms N x 7 x 50),
     every value finite and the wrapped path at most ``wrap_failure_m`` longer than the unwrapped one."""
@@ -698,20 +711,14 @@ def main(argv=None):
             sse, nval, okfit = 0.0, 0, True
             pieces = pieces_of(active[m], ranges, grid)
             for blo, bhi in pieces:
-                glo = (np.array(blo) - centre) / half
-                ghi = (np.array(bhi) - centre) / half
-                a, b = 0.5 * (ghi - glo)[sp], 0.5 * (ghi + glo)[sp]
-
-                def inbox(x):
-                    return np.all((x >= glo - 1e-12) & (x <= ghi + 1e-12), axis=1)
-
-                tr = valid(data[0], m) & inbox(xs[0])
+                glo, ghi, a, b = piece_frame(blo, bhi, centre, half, sp)
+                tr = valid(data[0], m) & in_box(xs[0], glo, ghi)
                 if tr.sum() * (n + 1) < 3 * len(exps):
                     okfit = False
                     break
                 c = fit_piece((xs[0][tr][:, sp] - b) / a, data[0][0][tr, m], data[0][2][tr][:, sp, m], exps,
                               inv_half[sp] / a, args.length_weight, args.huber_mm * 1e-3, args.irls)
-                va = valid(data[1], m) & inbox(xs[1])
+                va = valid(data[1], m) & in_box(xs[1], glo, ghi)
                 _, rp = predict_local((xs[1][va][:, sp] - b) / a, exps, c, inv_half[sp] / a)
                 sse += float(((rp - data[1][2][va][:, sp, m]) ** 2).sum())
                 nval += int(va.sum()) * n
@@ -760,14 +767,12 @@ def main(argv=None):
         chosen.append((cand, len(exps), scores[m][choice[m]], grid))
         pieces = []
         for blo, bhi in pieces_of(active[m], ranges, grid):
-            glo = (np.array(blo) - centre) / half
-            ghi = (np.array(bhi) - centre) / half
-            a, b = 0.5 * (ghi - glo)[sp], 0.5 * (ghi + glo)[sp]
+            glo, ghi, a, b = piece_frame(blo, bhi, centre, half, sp)
             x = np.concatenate([xs[0], xs[1]])
             L = np.concatenate([data[0][0], data[1][0]])
             R = np.concatenate([data[0][2], data[1][2]])
             ok = np.concatenate([valid(data[0], m), valid(data[1], m)])
-            ok &= np.all((x >= glo - 1e-12) & (x <= ghi + 1e-12), axis=1)
+            ok &= in_box(x, glo, ghi)
             c = fit_piece((x[ok][:, sp] - b) / a, L[ok, m], R[ok][:, sp, m], exps, inv_half[sp] / a,
                           args.length_weight, args.huber_mm * 1e-3, args.irls)
             terms = to_global_monomials(exps, c, sp, glo[sp], ghi[sp])

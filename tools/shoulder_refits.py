@@ -141,20 +141,15 @@ def main():
             err = {s: np.full((COUNTS[s], n), np.nan) for s in (0, 1, 2)}
             ok = True
             for blo, bhi in pieces:
-                glo, ghi = (np.array(blo) - centre) / half, (np.array(bhi) - centre) / half
-                sa, sb = 0.5 * (ghi - glo)[sp], 0.5 * (ghi + glo)[sp]
-
-                def inbox(x):
-                    return np.all((x >= glo - 1e-12) & (x <= ghi + 1e-12), axis=1)
-
-                tr = valid(data[0], m) & inbox(xs[0])
+                glo, ghi, sa, sb = fit.piece_frame(blo, bhi, centre, half, sp)
+                tr = valid(data[0], m) & fit.in_box(xs[0], glo, ghi)
                 if tr.sum() * (n + 1) < 3 * len(exps):
                     ok = False
                     break
                 c = fit_piece((xs[0][tr][:, sp] - sb) / sa, data[0][0][tr, m], data[0][2][tr][:, sp, m], exps,
                               inv_half[sp] / sa, a.variant)
                 for s in (0, 1, 2):
-                    sel = valid(data[s], m) & inbox(xs[s]) & np.isnan(err[s][:, 0])
+                    sel = valid(data[s], m) & fit.in_box(xs[s], glo, ghi) & np.isnan(err[s][:, 0])
                     err[s][sel] = predict((xs[s][sel][:, sp] - sb) / sa, exps, c, inv_half[sp] / sa,
                                           a.variant) - data[s][2][sel][:, sp, m]
             if not ok:

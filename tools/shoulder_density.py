@@ -13,7 +13,11 @@ much of the error sits near OpenSim's length jumps. Three subcommands:
    drawn uniformly over the fitted ranges with numpy's PCG64 seeded by ``--seed`` (default 20261225, not the
    fitter's), cached as ``CACHE/lengths_NNNN.npz`` chunks of 2000. A length costs no ``computeMomentArm`` calls:
    this is the cheap way to sample densely.
-3. ``analyse`` (numpy only), from the classifier's cache (``tools/classify_reference.py sample``: the held-out
+3. ``lattice`` (OpenSim + numpy): every muscle's L on a regular lattice over the shoulder's three coordinates at
+   ``--step-deg`` spacing at most (their fitted ranges, ends included; the elbow at 90 deg, the other
+   coordinates at 0: the lattice serves only the muscles that span the shoulder alone), cached as
+   ``CACHE/lattice_NNNN.npz`` chunks of 2000 and ``CACHE/axes.npz``.
+4. ``analyse`` (numpy only), from the classifier's cache (``tools/classify_reference.py sample``: the held-out
    classes, ``computeMomentArm`` and the surface's errors), the fitter's samples cache and the two caches above:
    - per distance d, the held-out RMS over trustworthy shoulder entries whose posture has no length jump (second
      difference of L at 1 deg above 1 mm, the classifier's rule) within d deg along any shoulder coordinate;
@@ -24,18 +28,28 @@ much of the error sits near OpenSim's length jumps. Three subcommands:
    - length-only fits of ``--muscles`` (shoulder-only muscles): per cell of a ``--grids`` grid over the shoulder's
      coordinates, a total-degree ``--degree`` Legendre polynomial L fitted to the cell's length-only samples (with
      a 10 % overlap; Huber weights at 0.2 mm on the length residual), moment arms -dL/dq, scored on the held-out
-     trustworthy entries, at ``--counts`` samples.
+     trustworthy entries, at ``--counts`` samples;
+   - lattice interpolation of every shoulder-only muscle (``--lattice-cache``, one or more caches): moment arms as
+     -dL/dq of a cubic Lagrange interpolant of the lattice's L, the 4 x 4 x 4 stencil chosen per posture among the
+     27 shifted stencils that contain its cell as the one with the smallest largest third difference (an ENO rule:
+     the smoothest stencil avoids a jump if one can); a node is bad where L is missing or more than 0.15 m from the
+     muscle's median (wrap failures: TMIN's length reaches 1 km). Where the chosen stencil's largest third
+     difference exceeds a threshold (``--lattice-thresholds``, mm) the lattice is not used and the surface's value
+     stands; the held-out trustworthy RMS is split into the entries the lattice serves and the others.
    Prints every number ``tools/README.md`` ("What more samples buy") quotes.
 
-Example (repository root, ``../shared`` next to it; ``scan`` about 15 minutes and ``lengths`` 200000 about 7 minutes
-on 2 quiet cores)::
+Example (repository root, ``../shared`` next to it; ``scan`` about 15 minutes, ``lengths`` 200000 about 7 minutes,
+``lattice`` at 4 deg (155760 nodes) about 4.5 minutes on 2 quiet cores)::
 
     /tmp/osenv/bin/python tools/shoulder_density.py scan --osim ../shared/models/MOBL_ARMS_41.osim \\
         --scale-factors ../shared/models/effective_scale_factors.json --cache /tmp/shoulder_scan
     /tmp/osenv/bin/python tools/shoulder_density.py lengths --osim ../shared/models/MOBL_ARMS_41.osim \\
         --scale-factors ../shared/models/effective_scale_factors.json --cache /tmp/shoulder_lengths --count 200000
+    /tmp/osenv/bin/python tools/shoulder_density.py lattice --osim ../shared/models/MOBL_ARMS_41.osim \\
+        --scale-factors ../shared/models/effective_scale_factors.json --cache /tmp/shoulder_lattice4 --step-deg 4
     /tmp/osenv/bin/python tools/shoulder_density.py analyse --classes-cache /tmp/ma_cache \\
-        --samples-cache /tmp/fit/samples.npz --scan-cache /tmp/shoulder_scan --lengths-cache /tmp/shoulder_lengths
+        --samples-cache /tmp/fit/samples.npz --scan-cache /tmp/shoulder_scan --lengths-cache /tmp/shoulder_lengths \\
+        --lattice-cache /tmp/shoulder_lattice4
 """
 
 import os
@@ -45,6 +59,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import glob  # noqa: E402
+import itertools  # noqa: E402
 import math  # noqa: E402
 import multiprocessing  # noqa: E402
 import sys  # noqa: E402
@@ -62,6 +77,9 @@ LENGTHS_CHUNK = 2000
 JUMP_M = 1e-3                            # the classifier's rule: a second difference of L at 1 deg above 1 mm
 KNN = 20
 WRAP_FAILURE_M = 0.075                   # the fitter's default --wrap-failure-mm
+LATTICE_BAD_M = 0.15                     # a lattice node this far from the muscle's median length is a wrap failure
+LATTICE_REST_DEG = (90.0, 0.0, 0.0, 0.0)  # elbow, pro_sup, flexion, deviation at the lattice's nodes
+STENCIL = 4                              # cubic Lagrange interpolation
 
 
 # ----------------------------------------------------------------------------------------------
@@ -105,6 +123,18 @@ def _lengths_eval(task):
     return path
 
 
+def lattice_axes(ranges, step_deg):
+    """Nodes (rad) along each shoulder coordinate: both ends of its range and equal steps of at most step_deg.
+
+    Never beyond the range: outside it the model describes nothing (its coupled coordinates and path points are
+    fitted within the ranges)."""
+    out = []
+    for k in SHOULDER:
+        lo, hi = ranges[k]
+        out.append(np.linspace(lo, hi, int(math.ceil(math.degrees(hi - lo) / step_deg - 1e-9)) + 1))
+    return out
+
+
 def fitted_ranges(args):
     gen = cr.gen
     osim = gen.import_opensim()
@@ -133,6 +163,18 @@ def cmd_scan(args):
     return run_pool(args, _scan_eval, tasks)
 
 
+def cmd_lattice(args):
+    axes = lattice_axes(fitted_ranges(args), args.step_deg)
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(SHOULDER))
+    qs = np.hstack([nodes, np.tile(np.radians(LATTICE_REST_DEG), (len(nodes), 1))])
+    os.makedirs(args.cache, exist_ok=True)
+    np.savez(os.path.join(args.cache, "axes.npz"), **{"a%d" % a: v for a, v in enumerate(axes)})
+    tasks = [(os.path.join(args.cache, "lattice_%04d.npz" % (i // LENGTHS_CHUNK)), qs[i:i + LENGTHS_CHUNK])
+             for i in range(0, len(qs), LENGTHS_CHUNK)]
+    sys.stderr.write("%d nodes (%s)\n" % (len(nodes), " x ".join(str(len(a)) for a in axes)))
+    return run_pool(args, _lengths_eval, tasks)
+
+
 def cmd_lengths(args):
     ranges = fitted_ranges(args)
     lo, hi = np.array([r[0] for r in ranges]), np.array([r[1] for r in ranges])
@@ -154,7 +196,7 @@ def load_chunks(cache, prefix, keys):
     files = sorted(f for f in glob.glob(os.path.join(cache, prefix + "_*.npz")) if not f.endswith(".tmp.npz"))
     if not files:
         raise SystemExit("error: no %s_*.npz chunks in %s (run the %s subcommand first)" % (
-            prefix, cache, "scan" if prefix == "heldout" else "lengths"))
+            prefix, cache, {"heldout": "scan"}.get(prefix, prefix)))
     parts = [np.load(f) for f in files]
     return {k: np.concatenate([p[k] for p in parts]) for k in keys}
 
@@ -260,6 +302,84 @@ def length_fit(fit, m, spans, ranges, lengths, count, grid, degree, cls, qh, Rh)
     return rms_mm(e), 1e3 * float(np.median(np.abs(e))), 1e3 * float(np.percentile(np.abs(e), 95)), e.size
 
 
+def lagrange(t, nodes):
+    """Cubic Lagrange weights and their derivatives (per step) at t (N,) on integer nodes (N x STENCIL)."""
+    n = len(t)
+    w, dw = np.ones((n, STENCIL)), np.zeros((n, STENCIL))
+    for j in range(STENCIL):
+        others = [k for k in range(STENCIL) if k != j]
+        for k in others:
+            w[:, j] *= (t - nodes[:, k]) / (j - k)
+            term = np.full(n, 1.0 / (j - k))
+            for l_ in others:
+                if l_ != k:
+                    term *= (t - nodes[:, l_]) / (j - l_)
+            dw[:, j] += term
+    return w, dw
+
+
+def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds):
+    """ENO lattice interpolation of the shoulder-only muscles, the surface where no stencil is smooth enough."""
+    z = np.load(os.path.join(cache, "axes.npz"))
+    axes = [z["a%d" % a] for a in range(len(SHOULDER))]
+    shape = tuple(len(a) for a in axes)
+    L = load_chunks(cache, "lattice", ("L",))["L"]
+    if L.shape[0] != int(np.prod(shape)):
+        raise SystemExit("error: %s holds %d of the lattice's %d nodes (rerun the lattice subcommand)" % (
+            cache, L.shape[0], int(np.prod(shape))))
+    L = L.reshape(shape + (cr.NM,))
+    L = np.where(np.abs(L - np.nanmedian(L, axis=(0, 1, 2))) > LATTICE_BAD_M, np.nan, L)
+    steps = [a[1] - a[0] for a in axes]
+    shifts = (-1, 0, 1)
+    per_axis = {}
+    for a, k in enumerate(SHOULDER):
+        step = steps[a]
+        t = (qh[:, k] - axes[a][0]) / step
+        for s in shifts:
+            first = np.clip(np.floor(t).astype(int) - 1 + s, 0, shape[a] - STENCIL)
+            nodes = first[:, None] + np.arange(STENCIL)[None, :]
+            w, dw = lagrange(t, nodes.astype(float))
+            per_axis[a, s] = (nodes, w, dw / step)
+    muscles = [m for m in range(cr.NM) if list(spans[m]) == list(SHOULDER)]
+    print("lattice at %s deg (%s nodes): %d shoulder-only muscles" % (
+        "/".join("%.2f" % math.degrees(s) for s in steps), " x ".join(str(n) for n in shape), len(muscles)))
+    pred, rough = {}, {}
+    for m in muscles:
+        best, best_rough = None, None
+        for combo in itertools.product(shifts, repeat=len(SHOULDER)):
+            (n0, w0, d0), (n1, w1, d1), (n2, w2, d2) = (per_axis[a, s] for a, s in enumerate(combo))
+            V = L[n0[:, :, None, None], n1[:, None, :, None], n2[:, None, None, :], m]
+            third = [np.abs(np.diff(V, 3, axis=a + 1)).max(axis=(1, 2, 3)) for a in range(len(SHOULDER))]
+            r = np.nan_to_num(np.max(third, axis=0), nan=np.inf)
+            r = r + 1e-15 * sum(abs(s) for s in combo)      # ties go to the centred stencil
+            arms = np.stack([-np.einsum("nabc,na,nb,nc->n", V, d0, w1, w2),
+                             -np.einsum("nabc,na,nb,nc->n", V, w0, d1, w2),
+                             -np.einsum("nabc,na,nb,nc->n", V, w0, w1, d2)], axis=1)
+            if best is None:
+                best, best_rough = arms, r
+            else:
+                better = r < best_rough
+                best[better], best_rough = arms[better], np.minimum(r, best_rough)
+        pred[m], rough[m] = best, best_rough
+    for threshold in thresholds:
+        used_e, used_s, other_s, rows = [], [], [], []
+        for m in muscles:
+            use = rough[m] <= threshold * 1e-3
+            e_m, s_m = [], []
+            for a, k in enumerate(SHOULDER):
+                t = cls[:, k, m] == 0
+                e = np.where(use[t], pred[m][t, a] - Rh[t, k, m], err[t, k, m])
+                used_e.append(e[use[t]]), used_s.append(err[t, k, m][use[t]]), other_s.append(e[~use[t]])
+                e_m.append(e), s_m.append(err[t, k, m])
+            rows.append("%s %.2f (%.2f)" % (cr.MUSCLES[m], rms_mm(np.concatenate(e_m)), rms_mm(np.concatenate(s_m))))
+        ue, us, os_ = np.concatenate(used_e), np.concatenate(used_s), np.concatenate(other_s)
+        print("  stencils up to %g mm third difference: the lattice serves %.1f %% of %d trustworthy entries at RMS "
+              "%.3f mm (the surface there %.3f), the surface the rest at %.3f; together %.3f mm (the surface alone "
+              "%.3f)" % (threshold, 100 * ue.size / (ue.size + os_.size), ue.size + os_.size, rms_mm(ue), rms_mm(us),
+                         rms_mm(os_), rms_mm(np.concatenate([ue, os_])), rms_mm(np.concatenate([us, os_]))))
+        print("    per muscle, mm (surface alone): " + ", ".join(rows), flush=True)
+
+
 def cmd_analyse(args):
     import classify_analysis as ca
     import fit_moment_arm_surface as fit
@@ -276,6 +396,8 @@ def cmd_analyse(args):
     if args.samples_cache:
         local_linear(spans, cls, qh, Rh, err, training_samples(args.samples_cache, ranges),
                      [int(v) for v in args.knn_counts.split(",")])
+    for cache in filter(None, (args.lattice_cache or "").split(",")):
+        lattice_fit(cache, spans, cls, err, qh, Rh, [float(v) for v in args.lattice_thresholds.split(",")])
     if args.lengths_cache:
         lengths = load_chunks(args.lengths_cache, "lengths", ("L", "q"))
         for name in args.muscles.split(","):
@@ -299,7 +421,7 @@ def cmd_analyse(args):
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
-    for name in ("scan", "lengths"):
+    for name in ("scan", "lengths", "lattice"):
         s = sub.add_parser(name)
         s.add_argument("--osim", required=True)
         s.add_argument("--scale-factors")
@@ -308,6 +430,8 @@ if __name__ == "__main__":
         if name == "lengths":
             s.add_argument("--count", type=int, default=200000)
             s.add_argument("--seed", type=int, default=20261225)
+        if name == "lattice":
+            s.add_argument("--step-deg", type=float, default=4.0)
     a = sub.add_parser("analyse")
     a.add_argument("--classes-cache", required=True, help="tools/classify_reference.py sample --cache")
     a.add_argument("--surface", default="data/models/baker2025/moment_arm_surface.csv")
@@ -315,9 +439,12 @@ if __name__ == "__main__":
     a.add_argument("--knn-counts", default="5000,10000,20000")
     a.add_argument("--scan-cache", help="this tool's scan --cache (jump distances)")
     a.add_argument("--lengths-cache", help="this tool's lengths --cache (length-only fits)")
+    a.add_argument("--lattice-cache", help="this tool's lattice --cache (one or more, comma-separated)")
+    a.add_argument("--lattice-thresholds", default="0.3,1,3,1000", help="mm of third difference")
     a.add_argument("--muscles", default="SUPSP")
     a.add_argument("--counts", default="16000,64000,200000")
     a.add_argument("--grids", default="6,10")
     a.add_argument("--degree", type=int, default=4)
     args = ap.parse_args()
-    sys.exit({"scan": cmd_scan, "lengths": cmd_lengths, "analyse": cmd_analyse}[args.cmd](args))
+    sys.exit({"scan": cmd_scan, "lengths": cmd_lengths, "lattice": cmd_lattice,
+              "analyse": cmd_analyse}[args.cmd](args))

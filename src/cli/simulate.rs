@@ -216,23 +216,14 @@ fn write_sensor(
     settings: &SimulationSettings,
     console: &mut Console,
 ) -> Result<Outcome> {
-    use crate::inference::sensor::{SensorModel, SensorSite, parse_mounting, parse_offset};
+    use crate::inference::sensor::{SensorModel, parse_mounting};
+    use crate::inference::sensor_run::SensorPlacement;
     use crate::inference::sensor_simulate::{Jitter, imu_csv, simulate_imu};
-    let site = SensorSite::parse(site).map_err(|e| Error::usage("--sensor", e.to_string()))?;
-    let chain = model.chain.as_ref().ok_or_else(|| {
-        Error::usage(
-            "--model",
-            "the model has no kinematic chain (kinematics.toml): a sensor needs one",
-        )
-    })?;
-    let distance_m = args.sensor_distance_m.unwrap_or_else(|| site.default_distance_m(chain));
-    chain
-        .segment_point(site.segment(), distance_m)
-        .map_err(|e| Error::usage("--sensor-distance-m", e.to_string()))?;
-    let offset_m = match &args.sensor_offset_m {
-        Some(text) => parse_offset(text)?,
-        None => nalgebra::Vector3::zeros(),
-    };
+    let SensorPlacement {
+        site,
+        distance_m,
+        offset_m,
+    } = SensorPlacement::from_options(model, site, args.sensor_distance_m, args.sensor_offset_m.as_deref())?;
     let mounting = parse_mounting(&args.mounting)?;
     let jitter = match args.jitter.trim() {
         "none" => Jitter::None,

@@ -44,6 +44,58 @@ pub struct SensorRequest<'a> {
     pub resolution_hz: f64,
 }
 
+/// Where a sensor sits, from the options as given: its site, its distance from the segment's proximal joint
+/// centre (m; the site's default if none is given) and its offset from the segment's long axis (m, segment link
+/// frame). `infer --sensor` and `simulate --sensor` share it, so that both check the same things and name the same
+/// options (`--sensor`, `--model`, `--sensor-distance-m`, `--sensor-offset-m`).
+///
+/// ```
+/// use tremorplan::inference::sensor_run::SensorPlacement;
+/// let model = tremorplan::Model::embedded_default().unwrap();
+/// let watch = SensorPlacement::from_options(&model, "watch", None, Some("0,0.02,0")).unwrap();
+/// assert_eq!(watch.site.name(), "forearm");
+/// assert!(watch.distance_m > 0.1 && watch.offset_m.y == 0.02);
+/// let far = SensorPlacement::from_options(&model, "watch", Some(0.9), None).unwrap_err().to_string();
+/// assert!(far.starts_with("--sensor-distance-m: "), "{far}");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorPlacement {
+    /// The segment the sensor is on.
+    pub site: SensorSite,
+    /// Distance from the segment's proximal joint centre along its long axis (m).
+    pub distance_m: f64,
+    /// Offset from the long axis in the segment's link frame (m).
+    pub offset_m: nalgebra::Vector3<f64>,
+}
+
+impl SensorPlacement {
+    /// Checks the options: a known site, a model with a kinematic chain, a point on the segment, an offset of
+    /// three finite numbers no larger than [`super::sensor::MAX_SENSOR_OFFSET_M`].
+    pub fn from_options(model: &Model, site: &str, distance_m: Option<f64>, offset_m: Option<&str>) -> Result<Self> {
+        let site = SensorSite::parse(site).map_err(|e| Error::usage("--sensor", e.to_string()))?;
+        let chain = model.chain.as_ref().ok_or_else(|| {
+            Error::usage(
+                "--model",
+                "the model has no kinematic chain (kinematics.toml): a sensor needs one",
+            )
+        })?;
+        let distance_m = distance_m.unwrap_or_else(|| site.default_distance_m(chain));
+        // Checked here so that the message names the option.
+        chain
+            .segment_point(site.segment(), distance_m)
+            .map_err(|e| Error::usage("--sensor-distance-m", e.to_string()))?;
+        let offset_m = match offset_m {
+            Some(text) => parse_offset(text)?,
+            None => nalgebra::Vector3::zeros(),
+        };
+        Ok(SensorPlacement {
+            site,
+            distance_m,
+            offset_m,
+        })
+    }
+}
+
 /// A sensor recording's fit: the inference, the sensor's report (fit.json's `sensor`) and the warnings of the
 /// run (the caller adds [`super::warnings::implausible_drive`]).
 #[derive(Debug, Clone)]
@@ -124,7 +176,7 @@ pub fn infer_sensor_recording(
     };
     let path: &Path = path;
     let units = CsvUnits::parse(request.gyro_units, request.acc_units)?;
-    let site = SensorSite::parse(request.site).map_err(|e| Error::usage("--sensor", e.to_string()))?;
+    let placement = SensorPlacement::from_options(model, request.site, request.distance_m, request.offset_m)?;
     let Some(p) = posture else {
         return Err(Error::usage(
             "--posture",
@@ -142,21 +194,6 @@ pub fn infer_sensor_recording(
                 model.postures.len()
             ),
         ));
-    };
-    let chain = model.chain.as_ref().ok_or_else(|| {
-        Error::usage(
-            "--model",
-            "the model has no kinematic chain (kinematics.toml): a sensor needs one",
-        )
-    })?;
-    let distance_m = request.distance_m.unwrap_or_else(|| site.default_distance_m(chain));
-    // Checked here so that the message names the option.
-    chain
-        .segment_point(site.segment(), distance_m)
-        .map_err(|e| Error::usage("--sensor-distance-m", e.to_string()))?;
-    let offset_m = match request.offset_m {
-        Some(text) => parse_offset(text)?,
-        None => nalgebra::Vector3::zeros(),
     };
     let mounting = if request.mounting.trim().eq_ignore_ascii_case("unknown") {
         Mounting::Unknown
@@ -204,9 +241,9 @@ pub fn infer_sensor_recording(
     )?;
     let posture = held.clone();
     let setup = SensorSetup {
-        site,
-        distance_m,
-        offset_m,
+        site: placement.site,
+        distance_m: placement.distance_m,
+        offset_m: placement.offset_m,
         mounting,
     };
     let (inference, report) = infer_sensor(model, &spectrum, &setup, &posture, settings, request.windows)?;

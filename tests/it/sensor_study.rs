@@ -310,7 +310,7 @@ fn report(label: &str, t: &mut Tally) -> f64 {
     println!(
         "{label}: {} patients, {} planted muscles: coverage {:.1} % ({}/{}) by own or group interval, {:.1} % ({}) by own \
          interval; planted muscles bounded below the cap {}/{}; groups per patient {:.1} (median size {}); mounting error \
-         median {:.1} deg; median consistent mounting angles {}",
+         median {:.1} deg, above 10 deg in {} patients; median consistent mounting angles {}",
         t.patients,
         t.planted,
         100.0 * coverage,
@@ -323,6 +323,7 @@ fn report(label: &str, t: &mut Tally) -> f64 {
         t.group_sizes.len() as f64 / t.patients as f64,
         median(&mut sizes),
         median(&mut t.psi_errors_deg),
+        t.psi_errors_deg.iter().filter(|&&e| e > 10.0).count(),
         median(&mut consistent)
     );
     coverage

@@ -248,6 +248,12 @@ pub fn infer_sensor_recording(
     };
     let (inference, report) = infer_sensor(model, &spectrum, &setup, &posture, settings, request.windows)?;
     let mut warnings = Vec::new();
+    if let Some(fit) = inference.recordings.first() {
+        warnings.extend(super::warnings::accelerometer_harmonic(
+            &path.display().to_string(),
+            fit,
+        ));
+    }
     if let Some(n) = report.mounting.gravity_norm_m_s2 {
         if (n - STANDARD_GRAVITY).abs() > 0.1 * STANDARD_GRAVITY {
             warnings.push(format!(

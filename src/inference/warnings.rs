@@ -1,10 +1,11 @@
 //! What `infer` warns about after the readers have accepted the recordings: an inferred drive no muscle can
-//! produce, and a recording whose mean posture is far from the `--posture` given. Warnings do not stop the
+//! produce, a recording whose mean posture is far from the `--posture` given, and an accelerometer's power at
+//! twice the tremor's peak that the linear model cannot explain. Warnings do not stop the
 //! run (the numbers may be right and the file unusual); they go to standard error and into fit.md and
 //! fit.json. Both catch a wrong angle unit that the readers' rule ([`crate::recording::units`]) lets through.
 
-use super::Inference;
 use super::posture::PostureMismatch;
+use super::{Inference, RecordingFit};
 
 /// The largest peak amplitude (MVC) of a tremorogenic drive: 2/π ≈ 0.637. A drive is an activation between 0
 /// (rest) and 1 MVC; the fundamental of any signal confined to [0, 1] has an amplitude of at most 2/π, reached
@@ -109,6 +110,84 @@ pub fn posture_far(source: &str, label: &str, far: &[PostureMismatch]) -> Option
          near 0°); if the file's angles are relative to their mean (mean removed), this does not apply",
         list.join("; "),
         POSTURE_TOLERANCE_RAD.to_degrees()
+    ))
+}
+
+/// Half the width (Hz) of the bins about twice the tremor's peak that [`accelerometer_harmonic`] looks at.
+pub const HARMONIC_HALF_WIDTH_HZ: f64 = 0.5;
+
+/// How far above its median over the band (a factor on the mean measured PSD, summed over the accelerometer's
+/// axes) the accelerometer's power about twice the peak must be for [`accelerometer_harmonic`] to warn: 3, well
+/// above a white floor's bin-to-bin scatter (a Welch estimate of K segments scatters by about 1/√K: ±0.2 at
+/// the 22 segments of the PPP file).
+pub const HARMONIC_EXCESS: f64 = 3.0;
+
+/// The warning that a sensor recording's accelerometer holds power about twice the tremor's peak frequency,
+/// within the band: most likely the tremor's second harmonic. An accelerometer reads the centripetal
+/// acceleration (ω² r, quadratic in the joint velocities) and the tilting of gravity in its axes, both second
+/// order in the motion, so a tremor at f₀ puts power at 2f₀ that the fit's linear map (first order) cannot
+/// explain: χ² rises and every interval widens, on a synthetic recording as on a real one. `None` when the band
+/// does not reach 2f₀, the recording has no accelerometer, or the power there is within [`HARMONIC_EXCESS`] of
+/// the band's median.
+///
+/// ```
+/// use tremorplan::inference::warnings::accelerometer_harmonic;
+/// # use tremorplan::inference::RecordingFit;
+/// let f: Vec<f64> = (0..33).map(|k| 4.0 + 0.25 * k as f64).collect();
+/// // a peak at 6 Hz on a white floor of 1, and 10 × the floor at 11.5-12 Hz on the accelerometer alone
+/// let psd = |acc: bool| -> Vec<f64> {
+///     f.iter().map(|&x| 1.0 + 50.0 * (-(x - 6.0f64).powi(2) / 0.1).exp() + if acc && x >= 11.5 { 9.0 } else { 0.0 }).collect()
+/// };
+/// # let names = ["gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"];
+/// # let fit = RecordingFit { source: "w.csv".into(), posture: "4".into(), posture_angles_deg: vec![], dofs: names.iter().map(|s| s.to_string()).collect(), units: vec![], has_phases: true, peak_hz: 6.0, frequencies_hz: f.clone(), shape_per_hz: vec![], measured_psd: names.iter().map(|n| psd(n.starts_with("acc"))).collect(), fitted_psd: vec![], noise_floor_rad2_per_hz: vec![], measured_band_power_rad2: vec![], drive_band_power_rad2: vec![], noise_band_power_rad2: vec![], coherence: vec![], chi2: 0.0, rows: 0 };
+/// let w = accelerometer_harmonic("w.csv", &fit).unwrap();
+/// assert!(w.contains("2 × 6.00 Hz = 12.0 Hz") && w.contains("--band 4:10.5"), "{w}");
+/// let mut below = fit.clone();
+/// below.frequencies_hz.truncate(25); // 4-10 Hz: the band does not reach 12 Hz
+/// below.measured_psd.iter_mut().for_each(|p| p.truncate(25));
+/// assert_eq!(accelerometer_harmonic("w.csv", &below), None);
+/// ```
+pub fn accelerometer_harmonic(source: &str, fit: &RecordingFit) -> Option<String> {
+    let acc: Vec<&Vec<f64>> = fit
+        .dofs
+        .iter()
+        .zip(&fit.measured_psd)
+        .filter(|(name, _)| name.starts_with("acc_"))
+        .map(|(_, psd)| psd)
+        .collect();
+    let f = &fit.frequencies_hz;
+    if acc.is_empty() || f.is_empty() || fit.peak_hz.is_nan() || fit.peak_hz <= 0.0 {
+        return None;
+    }
+    let harmonic = 2.0 * fit.peak_hz;
+    let total: Vec<f64> = (0..f.len()).map(|k| acc.iter().map(|p| p[k]).sum()).collect();
+    let near: Vec<f64> = (0..f.len())
+        .filter(|&k| (f[k] - harmonic).abs() <= HARMONIC_HALF_WIDTH_HZ + 1e-9)
+        .map(|k| total[k])
+        .collect();
+    if near.is_empty() {
+        return None;
+    }
+    let mut sorted = total.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let excess = near.iter().sum::<f64>() / near.len() as f64 / median;
+    if excess.is_nan() || excess <= HARMONIC_EXCESS {
+        return None;
+    }
+    // a band that ends 1.5 Hz below the harmonic (to 0.5 Hz), when that still holds the peak with room
+    let high = ((harmonic - 1.5) * 2.0).floor() / 2.0;
+    let advice = if high >= fit.peak_hz + 1.0 {
+        format!("; a band ending below it (e.g. --band {}:{}) leaves it out", f[0], high)
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "{source}: the accelerometer's power about twice the tremor's peak (2 × {:.2} Hz = {:.1} Hz, within the \
+         band) is {excess:.1} × its median over the band: most likely the tremor's second harmonic (the \
+         centripetal acceleration and the tilting of gravity are second order in the motion), which the linear \
+         model cannot explain, so χ² rises and the intervals widen{advice}",
+        fit.peak_hz, harmonic
     ))
 }
 

@@ -540,7 +540,8 @@ fn residual_section(md: &mut String, inference: &Inference) {
             md,
             "\nThe fit is worse than the noise allows (reduced χ² {:.2} > 2): the model does not explain these \
              spectra well (a posture other than the recorded one, a drive that is not independent across muscles, \
-             or a non-tremor movement in the band). The intervals are widened by it, but treat them with care.",
+             a non-tremor movement in the band, or, for an accelerometer, the tremor's second harmonic in the band: \
+             see the warnings). The intervals are widened by it, but treat them with care.",
             inference.reduced_chi2
         )
         .unwrap();

@@ -395,3 +395,49 @@ fn ppp_watch_worked_example() {
     println!("mounting: {}", s["mounting"]["consistent_psi_deg"]);
     assert!(!fit["inference"]["groups"].as_array().unwrap().is_empty());
 }
+
+/// A tremor at f₀ puts power at 2f₀ into an accelerometer (centripetal acceleration and gravity's tilt are
+/// second order in the motion; the simulator's kinematics are nonlinear): fitted in the default band
+/// (4–12 Hz), which holds 2f₀ for a 6 Hz tremor, `infer` warns and advises a band, and in that band the same
+/// recording fits far better.
+#[test]
+fn an_accelerometers_second_harmonic_in_the_band_is_a_warning() {
+    let dir = common::scratch_dir("sensor-cli-harmonic");
+    let csv = simulated_watch(&dir, &[]);
+    let run = |band: Option<&str>, out: &str| {
+        let out = dir.join(out);
+        let mut args = vec!["infer", csv.to_str().unwrap(), "--sensor", "forearm", "--posture", "4"];
+        if let Some(b) = band {
+            args.extend_from_slice(&["--band", b]);
+        }
+        args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        let o = tremorplan(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let fit: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+        (stderr(&o), fit)
+    };
+    let (e, fit) = run(None, "default-band");
+    let harmonic = fit["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find_map(|w| w.as_str().filter(|w| w.contains("second harmonic")))
+        .unwrap_or_else(|| panic!("no harmonic warning: {e}"));
+    assert!(e.contains("second harmonic"), "{e}");
+    let advised = harmonic
+        .split("--band ")
+        .nth(1)
+        .and_then(|rest| rest.split(')').next())
+        .unwrap_or_else(|| panic!("no band advised: {harmonic}"))
+        .to_string();
+    let default_chi2 = fit["inference"]["reduced_chi2"].as_f64().unwrap();
+    let (e, fit) = run(Some(&advised), "advised-band");
+    assert!(!e.contains("second harmonic"), "{e}");
+    let advised_chi2 = fit["inference"]["reduced_chi2"].as_f64().unwrap();
+    println!("reduced chi2: default band {default_chi2:.2}, --band {advised} {advised_chi2:.2}");
+    assert!(
+        advised_chi2 < 2.0 && advised_chi2 < default_chi2 / 2.0,
+        "{default_chi2} -> {advised_chi2}"
+    );
+}

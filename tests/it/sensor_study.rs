@@ -1,6 +1,7 @@
 //! Wearable sensors: the linearized sensor map H against the nonlinear kinematics, and synthetic patients
 //! recorded by a simulated wrist watch (gyroscope and accelerometer on the forearm) and by a hand sensor,
-//! mounting unknown, 10–30 dB SNR, time stamps jittered like the real watch file's, then inferred: how often
+//! mounting unknown, 10–30 dB SNR, time stamps jittered like the real watch file's, then inferred in 2.5–10 Hz
+//! or below the accelerometer's second harmonic (as `infer` advises): how often
 //! the intervals cover the planted amplitudes (a muscle's own interval, or its group's where the sensor
 //! cannot separate it), and what each sensor can identify.
 
@@ -201,6 +202,7 @@ struct Tally {
     consistent_psi: Vec<usize>,
     group_sizes: Vec<usize>,
     bounded_planted: usize,
+    band_cut: usize,
 }
 
 /// Whether planted muscle `j` is covered: by its own interval, or by its group's for the group's combined
@@ -234,15 +236,28 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
             tremorplan::inference::sensor::rotation_about(&axis, 2.0 * std::f64::consts::PI * rng.uniform());
         let sensor = SensorModel::new(site, distance, truth_mounting, true);
         let chunk = simulate_imu(model, &posture, &patient, &sensor, &sim, Jitter::LikeVerilyWatch, 0).unwrap();
-        let mut source = Mem::new(chunk, &format!("synthetic {} patient {seed}", site.name()));
-        let spectrum = sensor_spectrum(
-            &mut source,
-            &ResampleSettings::default(),
-            s.spectral.band,
-            0.25,
-            WindowSelection::All,
-        )
-        .unwrap();
+        let spectrum_in = |band: Band| {
+            let mut source = Mem::new(chunk.clone(), &format!("synthetic {} patient {seed}", site.name()));
+            sensor_spectrum(
+                &mut source,
+                &ResampleSettings::default(),
+                band,
+                0.25,
+                WindowSelection::All,
+            )
+            .unwrap()
+        };
+        let mut spectrum = spectrum_in(s.spectral.band);
+        // As infer's warning advises (inference::warnings::accelerometer_harmonic): a band that ends 1.5 Hz
+        // below twice the measured peak, where the accelerometer records the tremor's second harmonic.
+        let harmonic_high = ((2.0 * spectrum.peak_hz() - 1.5) * 2.0).floor() / 2.0;
+        let mut s = s;
+        if harmonic_high < s.spectral.band.high_hz() {
+            let band = Band::new(s.spectral.band.low_hz(), harmonic_high).unwrap();
+            s = s.with_band(band);
+            spectrum = spectrum_in(band);
+            t.band_cut += 1;
+        }
         let setup = SensorSetup {
             site,
             distance_m: distance,
@@ -310,7 +325,8 @@ fn report(label: &str, t: &mut Tally) -> f64 {
     println!(
         "{label}: {} patients, {} planted muscles: coverage {:.1} % ({}/{}) by own or group interval, {:.1} % ({}) by own \
          interval; planted muscles bounded below the cap {}/{}; groups per patient {:.1} (median size {}); mounting error \
-         median {:.1} deg, above 10 deg in {} patients; median consistent mounting angles {}",
+         median {:.1} deg, above 10 deg in {} patients; median consistent mounting angles {}; band cut below the \
+         harmonic for {} patients",
         t.patients,
         t.planted,
         100.0 * coverage,
@@ -324,7 +340,8 @@ fn report(label: &str, t: &mut Tally) -> f64 {
         median(&mut sizes),
         median(&mut t.psi_errors_deg),
         t.psi_errors_deg.iter().filter(|&&e| e > 10.0).count(),
-        median(&mut consistent)
+        median(&mut consistent),
+        t.band_cut
     );
     coverage
 }
@@ -349,8 +366,8 @@ fn patients() -> u64 {
     }
 }
 
-/// The coverage bound: 95 % (the issue's) for the study of 200 patients or more (measured 97.0 % for the watch and
-/// 96.3 % for the hand sensor); for fewer, 95 % less three binomial standard deviations of the `n` planted
+/// The coverage bound: 95 % (the issue's) for the study of 200 patients or more (measured 98.3 % for the watch and
+/// 97.8 % for the hand sensor); for fewer, 95 % less three binomial standard deviations of the `n` planted
 /// muscles (a run of the study's first patients cannot measure 95 % to better than that; at 20 patients, about
 /// 60 planted muscles, the bound is about 86.6 %).
 fn bound(n: usize) -> f64 {

@@ -255,8 +255,10 @@ impl Chain {
             return Err(Error::usage(
                 "distance_m",
                 format!(
-                    "a point at {distance_m} m along the {} is off the segment (length {} m)",
+                    "a point at {distance_m} m along the {} is off the segment (length {:.3} m: 0 to {:.3} m from \
+                     its proximal joint centre)",
                     segment.name(),
+                    p.length_m,
                     p.length_m
                 ),
             ));

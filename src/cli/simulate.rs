@@ -248,7 +248,7 @@ fn write_sensor(
     let chunk = simulate_imu(model, posture, patient, &sensor, settings, jitter, 0)?;
     let note = format!(
         "SYNTHETIC sensor recording (not a measurement), written by tremorplan simulate: a {} sensor on the {} at \
-         {distance_m} m from its proximal joint centre, offset ({}, {}, {}) m from its axis, mounting {}, time stamps {}; drive {}, posture {}, peak {} Hz, \
+         {distance_m:.3} m from its proximal joint centre, offset ({}, {}, {}) m from its axis, mounting {}, time stamps {}; drive {}, posture {}, peak {} Hz, \
          width {} Hz, SNR {} dB, seed {}",
         if args.gyro_only {
             "gyroscope"

@@ -81,9 +81,10 @@ impl SensorPlacement {
         })?;
         let distance_m = distance_m.unwrap_or_else(|| site.default_distance_m(chain));
         // Checked here so that the message names the option.
-        chain
-            .segment_point(site.segment(), distance_m)
-            .map_err(|e| Error::usage("--sensor-distance-m", e.to_string()))?;
+        chain.segment_point(site.segment(), distance_m).map_err(|e| match e {
+            Error::Usage { message, .. } => Error::usage("--sensor-distance-m", message),
+            other => other,
+        })?;
         let offset_m = match offset_m {
             Some(text) => parse_offset(text)?,
             None => nalgebra::Vector3::zeros(),

@@ -125,14 +125,17 @@ def test_the_gil_is_released_during_the_computation():
     import time
 
     model = tp.Model()
-    freqs = tp.frequency_grid(1, 100, 0.1)  # 991 frequencies x 7 postures
+    freqs = tp.frequency_grid(1, 100, 0.1)  # 991 frequencies x 7 postures (the grid's most): about 0.05 s a call
     started, done, took = threading.Event(), threading.Event(), []
 
     def work():
+        # repeated until 0.3 s have passed: one call can be too short to tell (0.048 s seen on a quiet machine)
         started.set()
-        t = time.perf_counter()
-        tp.gains(model, frequencies_hz=freqs, stage="hand")
-        took.append(time.perf_counter() - t)
+        begin = time.perf_counter()
+        while time.perf_counter() - begin < 0.3:
+            t = time.perf_counter()
+            tp.gains(model, frequencies_hz=freqs, stage="hand")
+            took.append(time.perf_counter() - t)
         done.set()
 
     worker = threading.Thread(target=work)
@@ -143,8 +146,8 @@ def test_the_gil_is_released_during_the_computation():
         now = time.perf_counter()
         longest, last = max(longest, now - last), now
     worker.join()
-    assert took[0] > 0.05, "the call is too short to tell"
-    assert longest < 0.5 * took[0], (longest, took[0])
+    # with the GIL held the main thread would stall for a whole call (Python's switch interval is 5 ms)
+    assert longest < 0.5 * min(took), (longest, took)
 
 
 def test_results_pickle_for_workers():

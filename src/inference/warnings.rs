@@ -122,6 +122,21 @@ pub const HARMONIC_HALF_WIDTH_HZ: f64 = 0.5;
 /// the 22 segments of the PPP file).
 pub const HARMONIC_EXCESS: f64 = 3.0;
 
+/// How far below twice the tremor's peak (Hz) the band [`accelerometer_harmonic`] advises ends.
+pub const HARMONIC_MARGIN_HZ: f64 = 1.5;
+
+/// The top of the band (Hz) that leaves a tremor's second harmonic out: [`HARMONIC_MARGIN_HZ`] below twice the
+/// peak, rounded down to 0.5 Hz. What [`accelerometer_harmonic`] advises, and what the sensor study fits in.
+///
+/// ```
+/// use tremorplan::inference::warnings::band_top_below_harmonic_hz;
+/// assert_eq!(band_top_below_harmonic_hz(6.0), 10.5);
+/// assert_eq!(band_top_below_harmonic_hz(5.75), 10.0);
+/// ```
+pub fn band_top_below_harmonic_hz(peak_hz: f64) -> f64 {
+    ((2.0 * peak_hz - HARMONIC_MARGIN_HZ) * 2.0).floor() / 2.0
+}
+
 /// The warning that a sensor recording's accelerometer holds power about twice the tremor's peak frequency,
 /// within the band: most likely the tremor's second harmonic. An accelerometer reads the centripetal
 /// acceleration (ω² r, quadratic in the joint velocities) and the tilting of gravity in its axes, both second
@@ -175,8 +190,8 @@ pub fn accelerometer_harmonic(source: &str, fit: &RecordingFit) -> Option<String
     if excess.is_nan() || excess <= HARMONIC_EXCESS {
         return None;
     }
-    // a band that ends 1.5 Hz below the harmonic (to 0.5 Hz), when that still holds the peak with room
-    let high = ((harmonic - 1.5) * 2.0).floor() / 2.0;
+    // a band that ends below the harmonic, when that still holds the peak with room
+    let high = band_top_below_harmonic_hz(fit.peak_hz);
     let advice = if high >= fit.peak_hz + 1.0 {
         format!("; a band ending below it (e.g. --band {}:{}) leaves it out", f[0], high)
     } else {

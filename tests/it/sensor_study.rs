@@ -248,9 +248,9 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
             .unwrap()
         };
         let mut spectrum = spectrum_in(s.spectral.band);
-        // As infer's warning advises (inference::warnings::accelerometer_harmonic): a band that ends 1.5 Hz
-        // below twice the measured peak, where the accelerometer records the tremor's second harmonic.
-        let harmonic_high = ((2.0 * spectrum.peak_hz() - 1.5) * 2.0).floor() / 2.0;
+        // As infer's warning advises (inference::warnings::accelerometer_harmonic): a band that ends below twice
+        // the measured peak, where the accelerometer records the tremor's second harmonic.
+        let harmonic_high = tremorplan::inference::warnings::band_top_below_harmonic_hz(spectrum.peak_hz());
         let mut s = s;
         if harmonic_high < s.spectral.band.high_hz() {
             let band = Band::new(s.spectral.band.low_hz(), harmonic_high).unwrap();

@@ -18,6 +18,7 @@ NC = len(COORDS)
 NM = len(MUSCLES)
 GROUPS = (("shoulder", (0, 1, 2)), ("elbow and forearm", (3, 4)), ("wrist", (5, 6)))
 JUMP_MM = 1.0            # second difference of L at 1 deg above which L jumps (the characterization's rule)
+KINK_MM = 1.0            # third difference of L at 1 deg over the step above which the moment arm jumps
 MISMATCH_MM = 1.0        # computeMomentArm against -dL/dq
 FAILURE_MM = 75.0        # the fitter's wrap-failure rule
 ALONG_DEG = 2.0          # a posture is near a recorded jump within this distance along its coordinate
@@ -82,6 +83,8 @@ def classify(d, ranges, spans, pieces, centre, inv_half):
     fd = np.full((n, NC, NM), np.nan)               # -dL/dq by central differences (m)
     jloc = np.full((n, NC, NM), np.nan)             # jump location (offset from q_k, deg)
     jsize = np.full((n, NC, NM), np.nan)            # jump size (mm)
+    kloc = np.full((n, NC, NM), np.nan)             # moment-arm kink location (offset from q_k, deg)
+    ksize = np.full((n, NC, NM), np.nan)            # kink size: the moment arm's jump (mm)
     piece = np.zeros((n, NM), dtype=int)
     x = (q - centre) * inv_half
     for m in range(NM):
@@ -116,7 +119,17 @@ def classify(d, ranges, spans, pieces, centre, inv_half):
             # 5-point central difference of L, else 3-point, else none
             f5 = -(ln[:, 1] - 8 * ln[:, 2] + 8 * ln[:, 4] - ln[:, 5]) / (12 * STEP)
             f3 = -(ln[:, 4] - ln[:, 2]) / (2 * STEP)
-            f = np.where(np.isfinite(f5), f5, f3)
+            # within 1 deg of a range limit: one-sided second-order differences, so that the mismatch rule
+            # applies there too (the classifier's former blind spot)
+            fl = -(-3 * ln[:, 3] + 4 * ln[:, 4] - ln[:, 5]) / (2 * STEP)
+            fu = -(3 * ln[:, 3] - 4 * ln[:, 2] + ln[:, 1]) / (2 * STEP)
+            f = np.where(np.isfinite(f5), f5, np.where(np.isfinite(f3), f3, np.where(np.isfinite(fl), fl, fu)))
+            # a kink: L continuous but its slope jumps (a path switching sides of a wrap object where both
+            # sides are equally long); the third difference over the step estimates the moment arm's jump
+            d3 = (ln[:, 3:] - 3 * ln[:, 2:-1] + 3 * ln[:, 1:-2] - ln[:, :-3]) / STEP   # n x 4, centres -1.5..1.5
+            a3 = np.where(np.isnan(d3), 0.0, np.abs(d3))
+            t3 = a3.argmax(1)
+            kink = (a3.max(1) > KINK_MM * 1e-3) & ~jump
             cut = np.zeros(n, dtype=bool)
             for v in cuts[k]:
                 a = q[:, k] + np.radians(loc - 0.5)
@@ -134,7 +147,9 @@ def classify(d, ranges, spans, pieces, centre, inv_half):
             fd[:, k, m] = f
             jloc[:, k, m] = np.where(jump & ~cut & ~fail, loc, np.nan)
             jsize[:, k, m] = np.where(jump & ~cut & ~fail, size, np.nan)
-    return dict(cls=cls, err=err, fd=fd, jloc=jloc, jsize=jsize, piece=piece, q=q, R=R)
+            kloc[:, k, m] = np.where(kink & ~fail, t3 - 1.5, np.nan)
+            ksize[:, k, m] = np.where(kink & ~fail, d3[np.arange(n), t3] * 1e3, np.nan)
+    return dict(cls=cls, err=err, fd=fd, jloc=jloc, jsize=jsize, kloc=kloc, ksize=ksize, piece=piece, q=q, R=R)
 
 
 def reference_error(c):
@@ -143,8 +158,9 @@ def reference_error(c):
     return c["err"]
 
 
-def records(c, spans):
-    """Recorded discontinuities: (kind, muscle, coordinate along, q with q_k at the jump (rad), size mm)."""
+def records(c, spans, kinks=False):
+    """Recorded discontinuities: (kind, muscle, coordinate along, q with q_k at the jump (rad), size mm); the
+    kinks only if asked (the error bars do not use them: measured in ``run``)."""
     out = []
     n = c["q"].shape[0]
     for i in range(n):
@@ -157,6 +173,10 @@ def records(c, spans):
                     q = c["q"][i].copy()
                     q[k] += math.radians(c["jloc"][i, k, m])
                     out.append(("jump", m, k, q, float(c["jsize"][i, k, m]), i))
+                elif kinks and np.isfinite(c["kloc"][i, k, m]):
+                    q = c["q"][i].copy()
+                    q[k] += math.radians(c["kloc"][i, k, m])
+                    out.append(("kink", m, k, q, float(c["ksize"][i, k, m]), i))
     return out
 
 
@@ -258,6 +278,26 @@ def run(args):
         strict.append((gname, rms(e[:, sel][(cc == 0) & ~aj]), int(((cc == 0) & ~aj).sum())))
     say("held-out RMS over continuous entries of muscles with no jump within +-3 deg along any of their "
         "coordinates, mm: " + "; ".join("%s %.3f (%d entries)" % a for a in strict))
+    # kinks: where L is continuous but its slope jumps, which the jump rule (a second difference above 1 mm
+    # needs a moment-arm jump of about 57 mm at 1 deg) does not see
+    anyk = np.zeros(c["cls"].shape, dtype=bool)
+    for m in range(NM):
+        anyk[:, spans[m], m] = np.isfinite(c["kloc"][:, spans[m], m]).any(1)[:, None]
+    kinked = np.isfinite(c["kloc"]) & spanned[None]
+    say("held-out kinks (L continuous, a third difference of L at 1 deg within +-3 deg over the step above %g mm: "
+        "the moment arm jumps): %d entries (%.1f %%), %d of them continuous" % (
+            KINK_MM, int(kinked.sum()), 100.0 * kinked.sum() / (c["cls"] >= 0).sum(),
+            int((kinked & (c["cls"] == 0)).sum())))
+    nokink = []
+    for gname, ks in GROUPS + (("all", tuple(range(NC))),):
+        sel = np.zeros_like(spanned)
+        sel[list(ks)] = True
+        sel &= spanned
+        cc, ak = c["cls"][:, sel], anyk[:, sel]
+        nokink.append((gname, rms(e[:, sel][(cc == 0) & ~ak]), int(((cc == 0) & ~ak).sum()),
+                       rms(e[:, sel][(cc == 0) & ak]), int(((cc == 0) & ak).sum())))
+    say("held-out RMS over continuous entries with no kink within +-3 deg along any of the muscle's coordinates / "
+        "over continuous entries with one, mm: " + "; ".join("%s %.3f (%d entries) / %.3f (%d)" % a for a in nokink))
     say("held-out mismatch entries (computeMomentArm and -dL/dq more than 1 mm apart): surface - computeMomentArm "
         "RMS %.3f mm, surface - (-dL/dq) RMS %.3f mm (%d entries)" % (rms(e[mm]), rms(eref[mm]), int(mm.sum())))
     # excluded share per muscle
@@ -272,6 +312,8 @@ def run(args):
     # recorded discontinuities from validation; flags (leave-one-out on validation, plain on held-out)
     cv = C["validation"]
     recs_src = records(cv, spans)
+    say("recorded discontinuities (validation): %s" % ", ".join(
+        "%d %ss" % (sum(1 for r in recs_src if r[0] == kind), kind) for kind in ("jump", "failure")))
     ev = reference_error(cv)
     big_v = np.abs(ev) > 2e-3
     choice = None
@@ -354,6 +396,14 @@ def run(args):
             100.0 * (big & flx).sum() / max(1, big.sum()), int((big & unrel).sum()),
             100.0 * (big & unrel).sum() / max(1, big.sum()), UNRELIABLE_SIGMA_MM,
             100.0 * (unrel & okh).sum() / okh.sum()))
+    # the kinks as recorded discontinuities too (validation's, same neighbourhood): measured, not used
+    flk = near_flags(ch, records(cv, spans, kinks=True), spans, radius, exclude_self=False)
+    unrel_k = (np.broadcast_to(flk[:, None, :], eh.shape) & spanned[None]) | (sh > UNRELIABLE_SIGMA_MM * 1e-3)
+    say("held-out, with the validation's %d kinks among the recorded discontinuities (not used): %.1f %% of the "
+        "entries with error > 2 mm flagged, %.1f %% of all entries flagged" % (
+            sum(1 for m in range(NM) for k in spans[m] for i in range(cv["q"].shape[0])
+                if cv["cls"][i, k, m] not in (3, 4) and np.isfinite(cv["kloc"][i, k, m])),
+            100.0 * (big & unrel_k).sum() / max(1, big.sum()), 100.0 * (unrel_k & okh).sum() / okh.sum()))
     for gname, ks in GROUPS:
         sel = okh.copy()
         sel[:, [k for k in range(NC) if k not in ks]] = False
@@ -391,8 +441,10 @@ def write_outputs(args, C, spans, pieces, sig, near, recs, radius, factor, repor
         "classes per posture, muscle and spanned coordinate: failure (wrapped path more than 75 mm longer than "
         "unwrapped, or not finite), jump (a second difference of L at 1 deg steps within +-3 deg above 1 mm; "
         "cut when the jump's 1-deg interval holds a cut between the surface's pieces), mismatch "
-        "(computeMomentArm and -dL/dq by 5-point central differences of L at 1 deg more than 1 mm apart), "
-        "continuous (the rest: trustworthy)"]
+        "(computeMomentArm and -dL/dq by 5-point central differences of L at 1 deg more than 1 mm apart; "
+        "3-point within 2 deg of a range limit, one-sided second-order within 1 deg), "
+        "continuous (the rest: trustworthy); in addition kinks, where L is continuous but its slope jumps (a "
+        "third difference of L at 1 deg within +-3 deg, over the step, above %g mm)" % KINK_MM]
     # classes: one code string per posture (compact), jumps with their location and size
     codes = "ckmjf"
     order = [(m, k) for m in range(NM) for k in spans[m]]
@@ -408,16 +460,21 @@ def write_outputs(args, C, spans, pieces, sig, near, recs, radius, factor, repor
     jl = ["# Jumps of OpenSim's musculotendon length within +-3 deg of the fitter's validation and held-out "
           "postures (tools/classify_reference.py; data/SOURCES.md): class j of reference_classes.csv with the "
           "jump's location (offset from the posture along the coordinate, deg, the middle of its 1-deg "
-          "interval) and size (excess change of L over that interval, mm)",
-          "set,posture,muscle,coordinate,jump_offset_deg,jump_mm"]
+          "interval) and size (excess change of L over that interval, mm); and the kinks (kind slope: L "
+          "continuous, its slope jumps; location the middle of the 3-deg window of the largest third difference, "
+          "size the moment arm's jump estimated as that difference over the step, mm)",
+          "set,posture,muscle,coordinate,kind,offset_deg,size_mm"]
     for s in ("validation", "heldout"):
         c = C[s]
         for i in range(c["q"].shape[0]):
             lines.append("%s,%d,%s" % (s, i, "".join(codes[c["cls"][i, k, m]] for m, k in order)))
             for m, k in order:
                 if c["cls"][i, k, m] == 3:
-                    jl.append("%s,%d,%s,%s,%.1f,%.2f" % (s, i, MUSCLES[m], COORDS[k], c["jloc"][i, k, m],
-                                                         c["jsize"][i, k, m]))
+                    jl.append("%s,%d,%s,%s,length,%.1f,%.2f" % (s, i, MUSCLES[m], COORDS[k], c["jloc"][i, k, m],
+                                                                c["jsize"][i, k, m]))
+                elif c["cls"][i, k, m] != 4 and np.isfinite(c["kloc"][i, k, m]):
+                    jl.append("%s,%d,%s,%s,slope,%.1f,%.2f" % (s, i, MUSCLES[m], COORDS[k], c["kloc"][i, k, m],
+                                                               c["ksize"][i, k, m]))
     fit.write_text(args.out_classes, "\n".join(lines) + "\n")
     fit.write_text(args.out_jumps, "\n".join(jl) + "\n")
 

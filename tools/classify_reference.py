@@ -20,13 +20,20 @@ tremorplan reference-quality classifier. Two subcommands:
      (that excess first difference, mm). A jump whose interval contains a cut between the surface's pieces
      along k (a conditional path point's range end, which the pieces reproduce exactly) is ``cut``, not
      ``jump``;
-   - ``mismatch``: ``computeMomentArm`` differs from -dL/dq (5-point central differences of L at 1 deg) by
+   - ``mismatch``: ``computeMomentArm`` differs from -dL/dq (5-point central differences of L at 1 deg; 3-point
+     within 2 deg of a range limit, one-sided second-order within 1 deg, so that no entry escapes the check) by
      more than 1 mm;
    - ``continuous``: none of these (a trustworthy entry).
-   and the surface's error against ``computeMomentArm``. Writes
+   and the surface's error against ``computeMomentArm``. In addition, not a class: a **kink** where L is
+   continuous but its slope jumps (a path switching sides of a wrap object where both sides are equally long),
+   found as a third difference of L at 1 deg within +-3 deg whose quotient by the step (the moment arm's jump)
+   exceeds 1 mm; the jump rule sees only kinks above about 57 mm (a second difference of 1 mm at 1 deg). The
+   held-out RMS is printed without the entries near a kink as well, and what the kinks would do as recorded
+   discontinuities of the error bars (measured, not used: they flag more entries than they catch errors). Writes
    - ``--out-classes`` (``data/surface/reference_classes.csv``): per posture one letter per muscle x spanned
      coordinate (c continuous, k cut, m mismatch, j jump, f failure);
-   - ``--out-jumps`` (``data/surface/reference_jumps.csv``): the jumps with their location and size;
+   - ``--out-jumps`` (``data/surface/reference_jumps.csv``): the jumps (kind ``length``) and the kinks (kind
+     ``slope``) with their location and size;
    - ``--out-uncertainty`` (``data/models/baker2025/moment_arm_surface_uncertainty.csv``, the surface's
      companion file): per muscle, coordinate and surface
      piece the standard uncertainty of the surface's moment arm, from the validation residuals of that piece's

@@ -35,7 +35,12 @@ much of the error sits near OpenSim's length jumps. Three subcommands:
      the smoothest stencil avoids a jump if one can); a node is bad where L is missing or more than 0.15 m from the
      muscle's median (wrap failures: TMIN's length reaches 1 km). Where the chosen stencil's largest third
      difference exceeds a threshold (``--lattice-thresholds``, mm) the lattice is not used and the surface's value
-     stands; the held-out trustworthy RMS is split into the entries the lattice serves and the others.
+     stands; the held-out trustworthy RMS is split into the entries the lattice serves and the others, the served
+     ones also by distance to the nearest discontinuity of L or of its slope in the scan (``--scan-cache``; a
+     third difference at 1 deg over the step above the classifier's 1 mm) against ``computeMomentArm`` and
+     against -dL/dq by the classifier's differences; the three muscles that cross the elbow too (their L at the
+     lattice's one elbow posture: their shoulder moment arms if L separates) and the shoulder's joint group as the
+     issue scores it (every trustworthy entry about the shoulder's coordinates, lattice or surface).
    Prints every number ``tools/README.md`` ("What more samples buy") quotes.
 
 Example (repository root, ``../shared`` next to it; ``scan`` about 15 minutes, ``lengths`` 200000 about 7 minutes,
@@ -229,6 +234,18 @@ def jump_distance(scan, spans, cls, err):
         big.sum(), 100 * np.mean(np.isfinite(D[big]))))
 
 
+def discontinuity_distance(scan):
+    """Per scanned posture and muscle, the distance (deg) along the shoulder's axes to the nearest discontinuity of
+    L or of its slope (a third difference of L at 1 deg, over the step, above the classifier's KINK_MM: a length
+    jump or a kink); inf where none lies within the scan."""
+    import classify_analysis as ca
+    lines = scan["lines"]
+    third = np.abs(lines[:, :, 3:, :] - 3 * lines[:, :, 2:-1, :] + 3 * lines[:, :, 1:-2, :] - lines[:, :, :-3, :])
+    hit = np.nan_to_num(third, nan=0.0) / math.radians(1.0) > ca.KINK_MM * 1e-3
+    centre = np.abs(np.array(SCAN_OFFSETS[1:-2], dtype=float) + 0.5)
+    return np.where(hit, centre[None, None, :, None], np.inf).min(axis=2).min(axis=1)
+
+
 def training_samples(samples_cache, ranges):
     """The fitter's training + validation postures (its seed and draws) and their samples."""
     lo, hi = np.array([r[0] for r in ranges]), np.array([r[1] for r in ranges])
@@ -318,8 +335,10 @@ def lagrange(t, nodes):
     return w, dw
 
 
-def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds):
-    """ENO lattice interpolation of the shoulder-only muscles, the surface where no stencil is smooth enough."""
+def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds, fd=None, disc=None):
+    """ENO lattice interpolation of the shoulder-only muscles, the surface where no stencil is smooth enough.
+    With ``fd`` (-dL/dq by the classifier's differences) and ``disc`` (``discontinuity_distance``), the entries the
+    lattice serves split by distance to OpenSim's nearest discontinuity, against both references."""
     z = np.load(os.path.join(cache, "axes.npz"))
     axes = [z["a%d" % a] for a in range(len(SHOULDER))]
     shape = tuple(len(a) for a in axes)
@@ -341,10 +360,13 @@ def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds):
             w, dw = lagrange(t, nodes.astype(float))
             per_axis[a, s] = (nodes, w, dw / step)
     muscles = [m for m in range(cr.NM) if list(spans[m]) == list(SHOULDER)]
+    # the muscles that cross the elbow too: the lattice holds their L at one elbow posture only, which serves
+    # their shoulder moment arms if L separates into a shoulder part and an elbow part (measured below)
+    crossing = [m for m in range(cr.NM) if set(SHOULDER) < set(spans[m])]
     print("lattice at %s deg (%s nodes): %d shoulder-only muscles" % (
         "/".join("%.2f" % math.degrees(s) for s in steps), " x ".join(str(n) for n in shape), len(muscles)))
     pred, rough = {}, {}
-    for m in muscles:
+    for m in muscles + crossing:
         best, best_rough = None, None
         for combo in itertools.product(shifts, repeat=len(SHOULDER)):
             (n0, w0, d0), (n1, w1, d1), (n2, w2, d2) = (per_axis[a, s] for a, s in enumerate(combo))
@@ -378,6 +400,52 @@ def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds):
               "%.3f)" % (threshold, 100 * ue.size / (ue.size + os_.size), ue.size + os_.size, rms_mm(ue), rms_mm(us),
                          rms_mm(os_), rms_mm(np.concatenate([ue, os_])), rms_mm(np.concatenate([us, os_]))))
         print("    per muscle, mm (surface alone): " + ", ".join(rows), flush=True)
+        rows = []
+        for m in crossing:
+            use = rough[m] <= threshold * 1e-3
+            e, e_s = [], []
+            for a, k in enumerate(SHOULDER):
+                t = (cls[:, k, m] == 0) & use
+                e.append(pred[m][t, a] - Rh[t, k, m]), e_s.append(err[t, k, m])
+            rows.append("%s %.3f (%.3f) on %.1f %%" % (
+                cr.MUSCLES[m], rms_mm(np.concatenate(e)), rms_mm(np.concatenate(e_s)),
+                100.0 * np.mean([use[cls[:, k, m] == 0].mean() for k in SHOULDER])))
+        print("    muscles crossing the elbow too, their shoulder moment arms where the lattice serves them, mm "
+              "(the surface there): " + ", ".join(rows))
+        # the shoulder's joint group as the issue scores it: every trustworthy entry about the shoulder's
+        # coordinates, the lattice where it serves, the surface elsewhere
+        served, rest = [], []
+        for m in muscles + crossing:
+            use = rough[m] <= threshold * 1e-3
+            for a, k in enumerate(SHOULDER):
+                t = cls[:, k, m] == 0
+                served.append(pred[m][t & use, a] - Rh[t & use, k, m]), rest.append(err[t & ~use, k, m])
+        served, rest = np.concatenate(served), np.concatenate(rest)
+        total = np.concatenate([served, rest])
+        print("    the shoulder's joint group (%d trustworthy entries): the lattice serves %.1f %% at %.3f mm, the "
+              "surface the other %.1f %% at %.3f mm, which carry %.0f %% of the squared error; together %.3f mm" % (
+                  total.size, 100.0 * served.size / total.size, rms_mm(served), 100.0 * rest.size / total.size,
+                  rms_mm(rest), 100.0 * float((rest ** 2).sum() / (total ** 2).sum()), rms_mm(total)))
+        if fd is None or disc is None:
+            continue
+        n = disc.shape[0]
+        for d in (0, 3, 5, 10, 15):
+            lr, lf, sr, cnt, tot = [], [], [], 0, 0
+            for m in muscles:
+                use = rough[m][:n] <= threshold * 1e-3
+                for a, k in enumerate(SHOULDER):
+                    t = cls[:n, k, m] == 0
+                    tot += int(t.sum())
+                    sel = t & use & (disc[:, m] > d)
+                    cnt += int(sel.sum())
+                    lr.append(pred[m][:n][sel, a] - Rh[:n][sel, k, m])
+                    lf.append(pred[m][:n][sel, a] - fd[:n][sel, k, m])
+                    sr.append(err[:n][sel, k, m])
+            lr, lf, sr = np.concatenate(lr), np.concatenate(lf), np.concatenate(sr)
+            print("    served, %s: %.1f %% of the trustworthy entries, lattice - computeMomentArm RMS %.3f mm, "
+                  "lattice - (-dL/dq) %.3f mm (the surface - computeMomentArm %.3f)" % (
+                      "every entry" if d == 0 else "no discontinuity of L or its slope within %d deg" % d,
+                      100.0 * cnt / tot, rms_mm(lr), rms_mm(lf[np.isfinite(lf)]), rms_mm(sr)), flush=True)
 
 
 def cmd_analyse(args):
@@ -391,13 +459,17 @@ def cmd_analyse(args):
         raise SystemExit("error: no held-out chunks in %s (run tools/classify_reference.py sample)" % args.classes_cache)
     c = ca.classify(held, ranges, spans, pieces, centre, 1.0 / half)
     cls, err, qh, Rh = c["cls"], c["err"], c["q"], c["R"]
+    disc = None
     if args.scan_cache:
-        jump_distance(load_chunks(args.scan_cache, "heldout", ("lines", "q")), spans, cls, err)
+        scan = load_chunks(args.scan_cache, "heldout", ("lines", "q"))
+        jump_distance(scan, spans, cls, err)
+        disc = discontinuity_distance(scan)
     if args.samples_cache:
         local_linear(spans, cls, qh, Rh, err, training_samples(args.samples_cache, ranges),
                      [int(v) for v in args.knn_counts.split(",")])
     for cache in filter(None, (args.lattice_cache or "").split(",")):
-        lattice_fit(cache, spans, cls, err, qh, Rh, [float(v) for v in args.lattice_thresholds.split(",")])
+        lattice_fit(cache, spans, cls, err, qh, Rh, [float(v) for v in args.lattice_thresholds.split(",")],
+                    fd=c["fd"], disc=disc)
     if args.lengths_cache:
         lengths = load_chunks(args.lengths_cache, "lengths", ("L", "q"))
         for name in args.muscles.split(","):

@@ -62,6 +62,9 @@ fn sensor_error(e: Error) -> PyErr {
 
 /// Fits one wearable-sensor recording as `tremorplan infer --sensor` does (the library's
 /// [`infer_sensor_recording`]): (inference, warnings, sources, drive.csv, the sensor's report as JSON).
+/// `band_auto`: the band is the default (`band` not given), which the fit may cut below the accelerometer's
+/// second harmonic.
+#[allow(clippy::too_many_arguments)]
 fn infer_sensor_file(
     py: Python<'_>,
     model: &PyModel,
@@ -70,6 +73,7 @@ fn infer_sensor_file(
     settings: &InferenceSettings,
     options: &SensorOptions,
     resolution_hz: f64,
+    band_auto: bool,
 ) -> PyResult<Inferred> {
     let mut paths = Vec::with_capacity(inputs.len());
     for input in inputs {
@@ -94,6 +98,7 @@ fn infer_sensor_file(
         gyro_units: options.gyro_units.as_deref(),
         acc_units: options.acc_units.as_deref(),
         resolution_hz,
+        band_auto,
     };
     let run = py
         .detach(|| infer_sensor_recording(&m, &paths, &request, posture, settings, &mut |_| {}))
@@ -122,7 +127,7 @@ pub fn infer(
     model: &PyModel,
     recordings: Vec<Bound<'_, PyAny>>,
     postures: Option<&Bound<'_, PyAny>>,
-    band: (f64, f64),
+    band: Option<(f64, f64)>,
     resolution_hz: f64,
     units: &str,
     trust_units: bool,
@@ -169,14 +174,25 @@ pub fn infer(
             }
         }
     };
-    let mut settings =
-        InferenceSettings::default().with_band(Band::new(band.0, band.1).map_err(|e| usage("band", e.to_string()))?);
+    let mut settings = InferenceSettings::default().with_band(match band {
+        Some((low, high)) => Band::new(low, high).map_err(|e| usage("band", e.to_string()))?,
+        None => Band::TREMOR,
+    });
     settings.spectral = settings.spectral.with_resolution(Resolution::Hz(resolution_hz));
     settings.prior = Prior::parse(prior).map_err(|e| usage("prior", e.to_string()))?;
     settings.confidence = confidence;
     settings.validate().map_err(to_py)?;
     if sensor.site.is_some() {
-        return infer_sensor_file(py, model, inputs, chosen[0], &settings, &sensor, resolution_hz);
+        return infer_sensor_file(
+            py,
+            model,
+            inputs,
+            chosen[0],
+            &settings,
+            &sensor,
+            resolution_hz,
+            band.is_none(),
+        );
     }
     for (given, parameter) in [
         (sensor.distance_m.is_some(), "sensor_distance_m"),

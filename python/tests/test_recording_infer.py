@@ -161,6 +161,24 @@ def test_a_watch_recording_equals_the_cli(watch, repo):
     assert tp.infer(repo / RECORDING).sensor is None
 
 
+def test_the_default_band_is_cut_below_the_accelerometers_second_harmonic_as_on_the_cli(cli, watch, tmp_path):
+    csv, _ = watch
+    out = tmp_path / "default-band"
+    cli("infer", csv, "--sensor", "forearm", "--posture", 4, "--mounting", "-y,+x,+z", "--out", out)
+    fit_json = json.loads((out / "fit.json").read_text())
+    fit = tp.infer(csv, sensor="forearm", postures=4, mounting="-y,+x,+z")
+    assert_close_json(fit.sensor, fit_json["sensor"], "sensor")
+    cut = fit.sensor["band_cut"]
+    assert cut["first_hz"] == [4.0, 12.0] and cut["fitted_hz"][1] < 2 * cut["peak_hz"], cut
+    assert not [w for w in fit.warnings if "second harmonic" in w], fit.warnings
+    # the whole band asked for: fitted as it is, with the warning
+    with pytest.warns(UserWarning, match="second harmonic"):
+        whole = tp.infer(csv, sensor="forearm", postures=4, mounting="-y,+x,+z", band=(4, 12))
+    assert whole.sensor["band_cut"] is None
+    print(f"default band cut to {cut['fitted_hz']}: reduced chi2 {cut['first_reduced_chi2']:.2f} -> "
+          f"{cut['fitted_reduced_chi2']:.2f}")
+
+
 def test_a_watch_off_the_forearms_axis_equals_the_cli(cli, watch, tmp_path):
     csv, _ = watch
     out = tmp_path / "offset"

@@ -511,7 +511,7 @@ def infer(
     model: Optional[Model] = None,
     *,
     postures: Union[None, str, int, Sequence[Union[int, str]]] = None,
-    band: Tuple[float, float] = (4.0, 12.0),
+    band: Optional[Tuple[float, float]] = None,
     resolution_hz: float = 0.25,
     units: str = "deg",
     trust_units: bool = False,
@@ -530,7 +530,7 @@ def infer(
     ``recordings``: files (as :func:`read_recording` reads them) or :class:`Recording` /
     :class:`TremorSummary` objects, fitted jointly with one drive. ``postures``: the posture each was
     recorded in, one for all or one per recording (default: each recording's mean joint angles; a summary
-    needs one). ``band`` (Hz), ``resolution_hz`` of the Welch spectra, ``prior`` of the point estimate
+    needs one). ``band`` (Hz; default ``(4, 12)``), ``resolution_hz`` of the Welch spectra, ``prior`` of the point estimate
     (none, ridge, sparse), ``confidence`` of each interval. The CLI's warnings are issued as
     ``UserWarning`` and kept in ``Inference.warnings``; a recording without tremor raises
     :class:`NoTremorError`.
@@ -546,7 +546,10 @@ def infer(
     signed axes (``"+x,+y,+z"``), or ``"unknown"`` (gravity fixes two angles, the fit profiles the third);
     ``windows``: ``"all"`` samples or only the ``"tremor"`` windows; ``gyro_units`` (deg/s, rad/s) and
     ``acc_units`` (g, m/s2) of a CSV whose header does not state them. :attr:`Inference.sensor` is then
-    fit.json's ``sensor``. These options without ``sensor`` are an error, as on the command line.
+    fit.json's ``sensor``. These options without ``sensor`` are an error, as on the command line. With the
+    default band, a recording whose accelerometer shows the tremor's second harmonic within 4-12 Hz is fitted
+    again in the band that ends below it, and ``Inference.sensor["band_cut"]`` says so (``None`` otherwise);
+    a ``band`` given is fitted as it is, with a warning.
 
     >>> import tremorplan as tp
     >>> fit = tp.infer("watch.csv", sensor="watch", postures=4, band=(4, 10))  # doctest: +SKIP
@@ -569,7 +572,7 @@ def infer(
         "gyro_units": gyro_units,
         "acc_units": acc_units,
     }
-    band_hz = (float(band[0]), float(band[1]))
+    band_hz = None if band is None else (float(band[0]), float(band[1]))
     text, notes, sources, drive_csv, sensor_json = _native._infer(
         _model(model), items, postures, band_hz, resolution_hz, units, trust_units, prior, confidence, sensor_options
     )

@@ -181,7 +181,7 @@ def infer(
     model: Optional[Model] = None,
     *,
     postures: Postures = None,
-    band: Tuple[float, float] = (4.0, 12.0),
+    band: Optional[Tuple[float, float]] = None,
     resolution_hz: float = 0.25,
     units: str = "deg",
     trust_units: bool = False,

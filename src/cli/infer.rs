@@ -33,9 +33,11 @@ pub struct InferArgs {
     /// (comma-separated). Default: each recording's mean joint angles (all seven DOF needed).
     #[arg(long, value_name = "NAME|N")]
     posture: Option<String>,
-    /// The band fitted (Hz), START:STOP.
-    #[arg(long, value_name = "START:STOP", default_value = "4:12")]
-    band: String,
+    /// The band fitted (Hz), START:STOP; default 4:12. With --sensor and the default band, a recording whose
+    /// accelerometer shows the tremor's second harmonic within the band is fitted again in the band that ends
+    /// below it (fit.md says so); a band given is fitted as it is, with a warning.
+    #[arg(long, value_name = "START:STOP")]
+    band: Option<String>,
     /// Frequency resolution of the Welch spectra (Hz).
     #[arg(long, value_name = "HZ", default_value_t = 0.25)]
     resolution: f64,
@@ -153,7 +155,11 @@ impl InferConfig {
                 }
             }
         };
-        let mut settings = InferenceSettings::default().with_band(parse_band(&a.band)?);
+        let band = match &a.band {
+            Some(spec) => parse_band(spec)?,
+            None => Band::TREMOR,
+        };
+        let mut settings = InferenceSettings::default().with_band(band);
         settings.spectral = settings.spectral.with_resolution(Resolution::Hz(a.resolution));
         settings.prior = Prior::parse(&a.prior).map_err(|e| Error::usage("--prior", e.to_string()))?;
         settings.confidence = a.confidence;
@@ -260,7 +266,7 @@ fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn 
 }
 
 pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
-    let c = InferConfig::parse(&args, console)?;
+    let mut c = InferConfig::parse(&args, console)?;
     // Refused before any work if the folder holds something else.
     let mut folder = OutputDir::create(&args.out, "infer")?;
     let mut observations = Vec::new();
@@ -277,6 +283,7 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
             gyro_units: args.gyro_units.as_deref(),
             acc_units: args.acc_units.as_deref(),
             resolution_hz: args.resolution,
+            band_auto: args.band.is_none(),
         };
         let run = crate::inference::sensor_run::infer_sensor_recording(
             &c.model,
@@ -287,6 +294,8 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
             &mut |n| console.note(n),
         )?;
         let (inference, report) = (run.inference, run.report);
+        // the band fitted (cut below the accelerometer's second harmonic when the default was)
+        c.settings = run.settings;
         warnings.extend(run.warnings);
         sensor_inference = Some(inference);
         sensor_report = Some(report);

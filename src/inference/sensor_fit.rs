@@ -131,6 +131,52 @@ pub struct SensorReport {
     pub identifiability: Identifiability,
     /// The same in sentences.
     pub statements: Vec<String>,
+    /// Set when the default band was cut below the accelerometer's second harmonic and the fit repeated
+    /// ([`crate::inference::sensor_run::infer_sensor_recording`]); `None` when the band fitted is the one
+    /// asked for.
+    pub band_cut: Option<BandCut>,
+}
+
+/// The default band cut below the tremor's second harmonic in the accelerometer: what was fitted first, what in
+/// the end, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct BandCut {
+    /// The band first fitted (Hz): low, high.
+    pub first_hz: [f64; 2],
+    /// The band fitted in the end (Hz): low, high.
+    pub fitted_hz: [f64; 2],
+    /// The accelerometer's power about twice the peak over its median in the first band
+    /// ([`crate::inference::warnings::accelerometer_harmonic_excess`]).
+    pub harmonic_excess: f64,
+    /// The peak frequency (Hz) in the first band.
+    pub peak_hz: f64,
+    /// The reduced χ² of the fit in the first band.
+    pub first_reduced_chi2: f64,
+    /// The reduced χ² of the fit in the end (the inference's).
+    pub fitted_reduced_chi2: f64,
+}
+
+impl BandCut {
+    /// One sentence for a reader: what was cut and why, and how to fit the whole band.
+    pub fn describe(&self) -> String {
+        format!(
+            "the accelerometer's power about twice the tremor's peak (2 × {:.2} Hz = {:.1} Hz) was {:.1} × its \
+             median over {}–{} Hz: most likely the tremor's second harmonic, which the linear model cannot \
+             explain, so the band was cut to {}–{} Hz (reduced χ² {:.2} there, {:.2} over the whole band); \
+             --band {}:{} fits the whole band",
+            self.peak_hz,
+            2.0 * self.peak_hz,
+            self.harmonic_excess,
+            self.first_hz[0],
+            self.first_hz[1],
+            self.fitted_hz[0],
+            self.fitted_hz[1],
+            self.fitted_reduced_chi2,
+            self.first_reduced_chi2,
+            self.first_hz[0],
+            self.first_hz[1]
+        )
+    }
 }
 
 impl SensorReport {
@@ -268,6 +314,7 @@ pub fn infer_sensor(
         mounting,
         identifiability,
         statements,
+        band_cut: None,
     };
     Ok((inference, report))
 }

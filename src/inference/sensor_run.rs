@@ -13,11 +13,12 @@ use std::path::{Path, PathBuf};
 use super::Inference;
 use super::InferenceSettings;
 use super::sensor::{SensorSite, parse_mounting, parse_offset};
-use super::sensor_fit::{GRAVITY_TOLERANCE_DEG, Mounting, SensorReport, SensorSetup, infer_sensor};
+use super::sensor_fit::{BandCut, GRAVITY_TOLERANCE_DEG, Mounting, SensorReport, SensorSetup, infer_sensor};
 use super::sensor_spectrum::{WindowSelection, sensor_spectrum};
 use crate::error::{Error, Location, Result};
 use crate::model::Model;
 use crate::recording::imu::{CsvUnits, STANDARD_GRAVITY};
+use crate::recording::spectrum::Band;
 use crate::recording::tsdf::open_imu;
 use crate::tremor::{Definitions, TremorSettings, analyze};
 
@@ -42,6 +43,11 @@ pub struct SensorRequest<'a> {
     pub acc_units: Option<&'a str>,
     /// The Welch resolution (Hz).
     pub resolution_hz: f64,
+    /// `true` when the settings' band is the default rather than one the user chose: then a fit whose
+    /// accelerometer shows the tremor's second harmonic within the band is repeated in the band below it
+    /// ([`super::warnings::band_below_harmonic`]) and the report says so ([`SensorReport::band_cut`]). `false`:
+    /// the band is fitted as given, with the warning.
+    pub band_auto: bool,
 }
 
 /// Where a sensor sits, from the options as given: its site, its distance from the segment's proximal joint
@@ -97,15 +103,18 @@ impl SensorPlacement {
     }
 }
 
-/// A sensor recording's fit: the inference, the sensor's report (fit.json's `sensor`) and the warnings of the
-/// run (the caller adds [`super::warnings::implausible_drive`]).
+/// A sensor recording's fit: the inference, the sensor's report (fit.json's `sensor`), the band fitted and the
+/// warnings of the run (the caller adds [`super::warnings::implausible_drive`]).
 #[derive(Debug, Clone)]
 pub struct SensorRun {
     /// The inferred drive.
     pub inference: Inference,
     /// Where the sensor was, its mounting, what it can and cannot identify.
     pub report: SensorReport,
-    /// A mean acceleration that is not gravity's, a gravity far from the one the posture predicts.
+    /// The settings fitted: those given, with the band cut when [`SensorRequest::band_auto`] cut it.
+    pub settings: InferenceSettings,
+    /// A mean acceleration that is not gravity's, a gravity far from the one the posture predicts, the
+    /// accelerometer's second harmonic within a band given.
     pub warnings: Vec<String>,
 }
 
@@ -126,6 +135,7 @@ pub struct SensorRun {
 ///     gyro_units: None,
 ///     acc_units: None,
 ///     resolution_hz: 0.25,
+///     band_auto: true,
 /// };
 /// let settings = tremorplan::inference::InferenceSettings::default();
 /// let run = infer_sensor_recording(&model, &["watch.csv".into()], &request, Some(3), &settings, &mut |n| eprintln!("{n}"))?;
@@ -148,6 +158,7 @@ pub struct SensorRun {
 ///     gyro_units: None,
 ///     acc_units: None,
 ///     resolution_hz: 0.25,
+///     band_auto: true,
 /// };
 /// let run = |r: &SensorRequest, posture| infer_sensor_recording(&model, &["w.csv".into()], r, posture, &settings, &mut |_| {});
 /// let e = run(&request, Some(3)).unwrap_err().to_string();
@@ -232,14 +243,6 @@ pub fn infer_sensor_recording(
             ));
         }
     };
-    let mut source = open_imu(path, units)?;
-    let spectrum = sensor_spectrum(
-        source.as_mut(),
-        &tremor_settings.resample,
-        settings.spectral.band,
-        request.resolution_hz,
-        selection,
-    )?;
     let posture = held.clone();
     let setup = SensorSetup {
         site: placement.site,
@@ -247,13 +250,54 @@ pub fn infer_sensor_recording(
         offset_m: placement.offset_m,
         mounting,
     };
-    let (inference, report) = infer_sensor(model, &spectrum, &setup, &posture, settings, request.windows)?;
+    let fit_in = |band: Band| -> Result<(Inference, SensorReport)> {
+        let mut source = open_imu(path, units)?;
+        let spectrum = sensor_spectrum(
+            source.as_mut(),
+            &tremor_settings.resample,
+            band,
+            request.resolution_hz,
+            selection.clone(),
+        )?;
+        infer_sensor(
+            model,
+            &spectrum,
+            &setup,
+            &posture,
+            &settings.with_band(band),
+            request.windows,
+        )
+    };
+    let mut fitted = *settings;
+    let (mut inference, mut report) = fit_in(settings.spectral.band)?;
     let mut warnings = Vec::new();
-    if let Some(fit) = inference.recordings.first() {
-        warnings.extend(super::warnings::accelerometer_harmonic(
-            &path.display().to_string(),
-            fit,
-        ));
+    let first = inference.recordings.first().cloned();
+    if let Some(fit) = first {
+        let cut = super::warnings::accelerometer_harmonic_excess(&fit)
+            .zip(super::warnings::band_below_harmonic(&fit))
+            .filter(|_| request.band_auto);
+        match cut {
+            Some((excess, high)) => {
+                let band = Band::new(settings.spectral.band.low_hz(), high)?;
+                let first_reduced_chi2 = inference.reduced_chi2;
+                (inference, report) = fit_in(band)?;
+                fitted = settings.with_band(band);
+                let cut = BandCut {
+                    first_hz: [settings.spectral.band.low_hz(), settings.spectral.band.high_hz()],
+                    fitted_hz: [band.low_hz(), band.high_hz()],
+                    harmonic_excess: excess,
+                    peak_hz: fit.peak_hz,
+                    first_reduced_chi2,
+                    fitted_reduced_chi2: inference.reduced_chi2,
+                };
+                note(&format!("{}: {}", path.display(), cut.describe()));
+                report.band_cut = Some(cut);
+            }
+            None => warnings.extend(super::warnings::accelerometer_harmonic(
+                &path.display().to_string(),
+                &fit,
+            )),
+        }
     }
     if let Some(n) = report.mounting.gravity_norm_m_s2 {
         if (n - STANDARD_GRAVITY).abs() > 0.1 * STANDARD_GRAVITY {
@@ -278,6 +322,7 @@ pub fn infer_sensor_recording(
     Ok(SensorRun {
         inference,
         report,
+        settings: fitted,
         warnings,
     })
 }

@@ -163,6 +163,27 @@ pub fn band_top_below_harmonic_hz(peak_hz: f64) -> f64 {
 /// assert_eq!(accelerometer_harmonic("w.csv", &below), None);
 /// ```
 pub fn accelerometer_harmonic(source: &str, fit: &RecordingFit) -> Option<String> {
+    let excess = accelerometer_harmonic_excess(fit)?;
+    let f = &fit.frequencies_hz;
+    let harmonic = 2.0 * fit.peak_hz;
+    let advice = match band_below_harmonic(fit) {
+        Some(high) => format!("; a band ending below it (e.g. --band {}:{high}) leaves it out", f[0]),
+        None => String::new(),
+    };
+    Some(format!(
+        "{source}: the accelerometer's power about twice the tremor's peak (2 × {:.2} Hz = {harmonic:.1} Hz, within \
+         the band) is {excess:.1} × its median over the band: most likely the tremor's second harmonic (the \
+         centripetal acceleration and the tilting of gravity are second order in the motion), which the linear \
+         model cannot explain, so χ² rises and the intervals widen{advice}",
+        fit.peak_hz
+    ))
+}
+
+/// The accelerometer's mean power within [`HARMONIC_HALF_WIDTH_HZ`] of twice the tremor's peak over its median
+/// in the band (summed over its axes), where that exceeds [`HARMONIC_EXCESS`]: the measure behind
+/// [`accelerometer_harmonic`]. `None` when the band does not reach twice the peak, the recording has no
+/// accelerometer, or the power there is within [`HARMONIC_EXCESS`] of the median.
+pub fn accelerometer_harmonic_excess(fit: &RecordingFit) -> Option<f64> {
     let acc: Vec<&Vec<f64>> = fit
         .dofs
         .iter()
@@ -187,23 +208,15 @@ pub fn accelerometer_harmonic(source: &str, fit: &RecordingFit) -> Option<String
     sorted.sort_by(f64::total_cmp);
     let median = sorted[sorted.len() / 2];
     let excess = near.iter().sum::<f64>() / near.len() as f64 / median;
-    if excess.is_nan() || excess <= HARMONIC_EXCESS {
-        return None;
-    }
-    // a band that ends below the harmonic, when that still holds the peak with room
+    (excess > HARMONIC_EXCESS).then_some(excess)
+}
+
+/// The top (Hz) of a band that leaves the second harmonic of `fit`'s peak out ([`band_top_below_harmonic_hz`]),
+/// when that band still holds the peak with 1 Hz to spare and is narrower than the one fitted; `None` otherwise.
+pub fn band_below_harmonic(fit: &RecordingFit) -> Option<f64> {
     let high = band_top_below_harmonic_hz(fit.peak_hz);
-    let advice = if high >= fit.peak_hz + 1.0 {
-        format!("; a band ending below it (e.g. --band {}:{}) leaves it out", f[0], high)
-    } else {
-        String::new()
-    };
-    Some(format!(
-        "{source}: the accelerometer's power about twice the tremor's peak (2 × {:.2} Hz = {:.1} Hz, within the \
-         band) is {excess:.1} × its median over the band: most likely the tremor's second harmonic (the \
-         centripetal acceleration and the tilting of gravity are second order in the motion), which the linear \
-         model cannot explain, so χ² rises and the intervals widen{advice}",
-        fit.peak_hz, harmonic
-    ))
+    let top = fit.frequencies_hz.last().copied()?;
+    (high >= fit.peak_hz + 1.0 && high < top).then_some(high)
 }
 
 /// An angle (rad) in degrees to 0.1°, without a sign on zero (`-0.0`).

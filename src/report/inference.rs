@@ -184,6 +184,9 @@ fn sensor_section(md: &mut String, s: &SensorReport) {
         s.rate_hz
     )
     .unwrap();
+    if let Some(cut) = &s.band_cut {
+        writeln!(md, "**The band was cut:** {}.\n", cut.describe()).unwrap();
+    }
     let m = &s.mounting;
     if let (Some(g), Some(n)) = (m.gravity_measured_m_s2, m.gravity_norm_m_s2) {
         writeln!(

@@ -203,6 +203,14 @@ fn sensor_section(s: &crate::inference::sensor_fit::SensorReport) -> String {
         s.rate_hz
     )
     .unwrap();
+    if let Some(cut) = &s.band_cut {
+        write!(
+            out,
+            "<p><strong>The band was cut:</strong> {}.</p>\n",
+            escape(&cut.describe())
+        )
+        .unwrap();
+    }
     let m = &s.mounting;
     match (m.given, m.psi_deg) {
         (true, _) => write!(

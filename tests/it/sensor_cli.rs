@@ -401,7 +401,7 @@ fn ppp_watch_worked_example() {
 /// (4–12 Hz), which holds 2f₀ for a 6 Hz tremor, `infer` warns and advises a band, and in that band the same
 /// recording fits far better.
 #[test]
-fn an_accelerometers_second_harmonic_in_the_band_is_a_warning() {
+fn an_accelerometers_second_harmonic_in_a_band_given_is_a_warning_and_the_default_band_is_cut_below_it() {
     let dir = common::scratch_dir("sensor-cli-harmonic");
     let csv = simulated_watch(&dir, &[]);
     let run = |band: Option<&str>, out: &str| {
@@ -415,29 +415,68 @@ fn an_accelerometers_second_harmonic_in_the_band_is_a_warning() {
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let fit: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
-        (stderr(&o), fit)
+        let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
+        (stderr(&o), fit, md)
     };
-    let (e, fit) = run(None, "default-band");
-    let harmonic = fit["warnings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find_map(|w| w.as_str().filter(|w| w.contains("second harmonic")))
-        .unwrap_or_else(|| panic!("no harmonic warning: {e}"));
-    assert!(e.contains("second harmonic"), "{e}");
-    let advised = harmonic
+    let harmonic_warning = |fit: &serde_json::Value| {
+        fit["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find_map(|w| w.as_str().filter(|w| w.contains("second harmonic")).map(str::to_string))
+    };
+    // The whole default band asked for explicitly: fitted as given, with the warning and its advice.
+    let (e, whole, _) = run(Some("4:12"), "whole-band");
+    let warning = harmonic_warning(&whole).unwrap_or_else(|| panic!("no harmonic warning: {e}"));
+    assert!(e.contains("WARNING") && e.contains("second harmonic"), "{e}");
+    assert!(whole["sensor"]["band_cut"].is_null(), "a band given is not cut");
+    let advised = warning
         .split("--band ")
         .nth(1)
         .and_then(|rest| rest.split(')').next())
-        .unwrap_or_else(|| panic!("no band advised: {harmonic}"))
+        .unwrap_or_else(|| panic!("no band advised: {warning}"))
         .to_string();
-    let default_chi2 = fit["inference"]["reduced_chi2"].as_f64().unwrap();
-    let (e, fit) = run(Some(&advised), "advised-band");
-    assert!(!e.contains("second harmonic"), "{e}");
-    let advised_chi2 = fit["inference"]["reduced_chi2"].as_f64().unwrap();
-    println!("reduced chi2: default band {default_chi2:.2}, --band {advised} {advised_chi2:.2}");
+    let whole_chi2 = whole["inference"]["reduced_chi2"].as_f64().unwrap();
+    // The default band: cut below the harmonic and fitted again, said on stderr, in fit.json and in fit.md.
+    let (e, auto, md) = run(None, "default-band");
     assert!(
-        advised_chi2 < 2.0 && advised_chi2 < default_chi2 / 2.0,
-        "{default_chi2} -> {advised_chi2}"
+        harmonic_warning(&auto).is_none(),
+        "the cut band leaves the harmonic out: {e}"
+    );
+    assert!(e.contains("the band was cut to") && !e.contains("WARNING: "), "{e}");
+    let cut = &auto["sensor"]["band_cut"];
+    assert_eq!(cut["first_hz"], serde_json::json!([4.0, 12.0]), "{cut}");
+    let (low, high) = advised.split_once(':').unwrap();
+    let advised_hz = [low.parse::<f64>().unwrap(), high.parse::<f64>().unwrap()];
+    assert_eq!(
+        cut["fitted_hz"],
+        serde_json::json!(advised_hz),
+        "the band the warning advises: {cut}"
+    );
+    assert_eq!(cut["first_reduced_chi2"].as_f64(), Some(whole_chi2));
+    assert!(
+        md.contains("**The band was cut:**") && md.contains("--band 4:12 fits the whole band"),
+        "{md}"
+    );
+    assert!(
+        md.contains(&format!("Fitted over {}–{} Hz", low, high)),
+        "fit.md names the band fitted"
+    );
+    // ... and the same fit as the advised band given explicitly, which neither warns nor cuts.
+    let (e, advised_fit, _) = run(Some(&advised), "advised-band");
+    assert!(
+        harmonic_warning(&advised_fit).is_none() && !e.contains("second harmonic"),
+        "{e}"
+    );
+    assert!(advised_fit["sensor"]["band_cut"].is_null());
+    assert_eq!(
+        auto["inference"], advised_fit["inference"],
+        "the default band's fit is the advised band's"
+    );
+    let auto_chi2 = auto["inference"]["reduced_chi2"].as_f64().unwrap();
+    println!("reduced chi2: --band 4:12 {whole_chi2:.2}, default (cut to {advised}) {auto_chi2:.2}");
+    assert!(
+        auto_chi2 < 2.0 && auto_chi2 < whole_chi2 / 2.0,
+        "{whole_chi2} -> {auto_chi2}"
     );
 }

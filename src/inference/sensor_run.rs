@@ -120,8 +120,14 @@ pub struct SensorRun {
 
 /// Fits one sensor recording (`recordings` must be exactly one: a TSDF recording, its metadata or folder, or an
 /// IMU CSV) held in the posture `posture` (an index into `model.postures`; required: a sensor records no joint
-/// angles). `note` is told what was done as it is done, for a console (how many windows were labelled tremor);
-/// not warnings.
+/// angles). `note` is told what was done as it is done, for a console (how many windows were labelled tremor,
+/// a band cut); not warnings.
+///
+/// With [`SensorRequest::band_auto`], a fit whose accelerometer holds the tremor's second harmonic within the
+/// band ([`super::warnings::accelerometer_harmonic_excess`]) is repeated in the band that ends below it
+/// ([`super::warnings::band_below_harmonic`]); [`SensorRun::settings`] then has that band and
+/// [`SensorReport::band_cut`] says what was cut and why. Without it, or when the cut band does not fit, the
+/// band is fitted as given and the run warns.
 ///
 /// ```no_run
 /// use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
@@ -279,19 +285,34 @@ pub fn infer_sensor_recording(
         match cut {
             Some((excess, high)) => {
                 let band = Band::new(settings.spectral.band.low_hz(), high)?;
-                let first_reduced_chi2 = inference.reduced_chi2;
-                (inference, report) = fit_in(band)?;
-                fitted = settings.with_band(band);
-                let cut = BandCut {
-                    first_hz: [settings.spectral.band.low_hz(), settings.spectral.band.high_hz()],
-                    fitted_hz: [band.low_hz(), band.high_hz()],
-                    harmonic_excess: excess,
-                    peak_hz: fit.peak_hz,
-                    first_reduced_chi2,
-                    fitted_reduced_chi2: inference.reduced_chi2,
-                };
-                note(&format!("{}: {}", path.display(), cut.describe()));
-                report.band_cut = Some(cut);
+                // Should the cut band not fit, the whole band's fit stands, with the warning.
+                match fit_in(band) {
+                    Ok((cut_inference, mut cut_report)) => {
+                        let cut = BandCut {
+                            first_hz: [settings.spectral.band.low_hz(), settings.spectral.band.high_hz()],
+                            fitted_hz: [band.low_hz(), band.high_hz()],
+                            harmonic_excess: excess,
+                            peak_hz: fit.peak_hz,
+                            first_reduced_chi2: inference.reduced_chi2,
+                            fitted_reduced_chi2: cut_inference.reduced_chi2,
+                        };
+                        note(&format!("{}: {}", path.display(), cut.describe()));
+                        cut_report.band_cut = Some(cut);
+                        (inference, report) = (cut_inference, cut_report);
+                        fitted = settings.with_band(band);
+                    }
+                    Err(e) => {
+                        warnings.extend(super::warnings::accelerometer_harmonic(
+                            &path.display().to_string(),
+                            &fit,
+                        ));
+                        warnings.push(format!(
+                            "{}: fitting again in {band}, below the second harmonic, failed ({e}): the whole band's fit \
+                             is reported",
+                            path.display()
+                        ));
+                    }
+                }
             }
             None => warnings.extend(super::warnings::accelerometer_harmonic(
                 &path.display().to_string(),

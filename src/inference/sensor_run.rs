@@ -14,9 +14,9 @@ use super::Inference;
 use super::InferenceSettings;
 use super::sensor::{SensorSite, parse_mounting, parse_offset};
 use super::sensor_fit::{BandCut, GRAVITY_TOLERANCE_DEG, Mounting, SensorReport, SensorSetup, infer_sensor};
-use super::sensor_spectrum::{WindowSelection, sensor_spectrum};
+use super::sensor_spectrum::{SensorSpectrum, WindowSelection, sensor_spectrum};
 use crate::error::{Error, Location, Result};
-use crate::model::Model;
+use crate::model::{Model, Posture};
 use crate::recording::imu::{CsvUnits, STANDARD_GRAVITY};
 use crate::recording::spectrum::Band;
 use crate::recording::tsdf::open_imu;
@@ -256,70 +256,29 @@ pub fn infer_sensor_recording(
         offset_m: placement.offset_m,
         mounting,
     };
-    let fit_in = |band: Band| -> Result<(Inference, SensorReport)> {
+    let spectrum_in = |band: Band| -> Result<SensorSpectrum> {
         let mut source = open_imu(path, units)?;
-        let spectrum = sensor_spectrum(
+        sensor_spectrum(
             source.as_mut(),
             &tremor_settings.resample,
             band,
             request.resolution_hz,
             selection.clone(),
-        )?;
-        infer_sensor(
-            model,
-            &spectrum,
-            &setup,
-            &posture,
-            &settings.with_band(band),
-            request.windows,
         )
     };
-    let mut fitted = *settings;
-    let (mut inference, mut report) = fit_in(settings.spectral.band)?;
-    let mut warnings = Vec::new();
-    let first = inference.recordings.first().cloned();
-    if let Some(fit) = first {
-        let cut = super::warnings::accelerometer_harmonic_excess(&fit)
-            .zip(super::warnings::band_below_harmonic(&fit))
-            .filter(|_| request.band_auto);
-        match cut {
-            Some((excess, high)) => {
-                let band = Band::new(settings.spectral.band.low_hz(), high)?;
-                // Should the cut band not fit, the whole band's fit stands, with the warning.
-                match fit_in(band) {
-                    Ok((cut_inference, mut cut_report)) => {
-                        let cut = BandCut {
-                            first_hz: [settings.spectral.band.low_hz(), settings.spectral.band.high_hz()],
-                            fitted_hz: [band.low_hz(), band.high_hz()],
-                            harmonic_excess: excess,
-                            peak_hz: fit.peak_hz,
-                            first_reduced_chi2: inference.reduced_chi2,
-                            fitted_reduced_chi2: cut_inference.reduced_chi2,
-                        };
-                        note(&format!("{}: {}", path.display(), cut.describe()));
-                        cut_report.band_cut = Some(cut);
-                        (inference, report) = (cut_inference, cut_report);
-                        fitted = settings.with_band(band);
-                    }
-                    Err(e) => {
-                        warnings.extend(super::warnings::accelerometer_harmonic(
-                            &path.display().to_string(),
-                            &fit,
-                        ));
-                        warnings.push(format!(
-                            "{}: fitting again in {band}, below the second harmonic, failed ({e}): the whole band's fit \
-                             is reported",
-                            path.display()
-                        ));
-                    }
-                }
-            }
-            None => warnings.extend(super::warnings::accelerometer_harmonic(
-                &path.display().to_string(),
-                &fit,
-            )),
-        }
-    }
+    let source = path.display().to_string();
+    let fitted = infer_sensor_with_band_rule(
+        model,
+        &spectrum_in,
+        &setup,
+        &posture,
+        settings,
+        request.windows,
+        request.band_auto,
+        &source,
+        note,
+    )?;
+    let (inference, report, mut warnings) = (fitted.inference, fitted.report, fitted.warnings);
     if let Some(n) = report.mounting.gravity_norm_m_s2 {
         if (n - STANDARD_GRAVITY).abs() > 0.1 * STANDARD_GRAVITY {
             warnings.push(format!(
@@ -338,6 +297,82 @@ pub fn infer_sensor_recording(
                 path.display(),
                 posture.label()
             ));
+        }
+    }
+    Ok(SensorRun {
+        inference,
+        report,
+        settings: fitted.settings,
+        warnings,
+    })
+}
+
+/// [`infer_sensor`] with [`infer_sensor_recording`]'s band rule, for a caller that makes the spectra itself
+/// (`spectrum_in` gives the sensor's spectra in a band; the sensor study's synthetic recordings): the fit in the
+/// settings' band, and with `band_auto`, where the accelerometer holds the tremor's second harmonic within it
+/// ([`super::warnings::accelerometer_harmonic_excess`]), the fit again in the band that ends below it
+/// ([`super::warnings::band_below_harmonic`]), [`SensorReport::band_cut`] saying so and `note` told. Without
+/// `band_auto`, or should the cut band not fit, the settings' band's fit with the warning. `source` names the
+/// recording in the note and the warnings. The [`SensorRun`]'s warnings are the band's only.
+#[allow(clippy::too_many_arguments)]
+pub fn infer_sensor_with_band_rule(
+    model: &Model,
+    spectrum_in: &dyn Fn(Band) -> Result<SensorSpectrum>,
+    setup: &SensorSetup,
+    posture: &Posture,
+    settings: &InferenceSettings,
+    windows: &str,
+    band_auto: bool,
+    source: &str,
+    note: &mut dyn FnMut(&str),
+) -> Result<SensorRun> {
+    let fit_in = |band: Band| -> Result<(Inference, SensorReport)> {
+        infer_sensor(
+            model,
+            &spectrum_in(band)?,
+            setup,
+            posture,
+            &settings.with_band(band),
+            windows,
+        )
+    };
+    let mut fitted = *settings;
+    let (mut inference, mut report) = fit_in(settings.spectral.band)?;
+    let mut warnings = Vec::new();
+    let first = inference.recordings.first().cloned();
+    if let Some(fit) = first {
+        let cut = super::warnings::accelerometer_harmonic_excess(&fit)
+            .zip(super::warnings::band_below_harmonic(&fit))
+            .filter(|_| band_auto);
+        match cut {
+            Some((excess, high)) => {
+                let band = Band::new(settings.spectral.band.low_hz(), high)?;
+                // Should the cut band not fit, the whole band's fit stands, with the warning.
+                match fit_in(band) {
+                    Ok((cut_inference, mut cut_report)) => {
+                        let cut = BandCut {
+                            first_hz: [settings.spectral.band.low_hz(), settings.spectral.band.high_hz()],
+                            fitted_hz: [band.low_hz(), band.high_hz()],
+                            harmonic_excess: excess,
+                            peak_hz: fit.peak_hz,
+                            first_reduced_chi2: inference.reduced_chi2,
+                            fitted_reduced_chi2: cut_inference.reduced_chi2,
+                        };
+                        note(&format!("{source}: {}", cut.describe()));
+                        cut_report.band_cut = Some(cut);
+                        (inference, report) = (cut_inference, cut_report);
+                        fitted = settings.with_band(band);
+                    }
+                    Err(e) => {
+                        warnings.extend(super::warnings::accelerometer_harmonic(source, &fit));
+                        warnings.push(format!(
+                            "{source}: fitting again in {band}, below the second harmonic, failed ({e}): the whole \
+                             band's fit is reported"
+                        ));
+                    }
+                }
+            }
+            None => warnings.extend(super::warnings::accelerometer_harmonic(source, &fit)),
         }
     }
     Ok(SensorRun {

@@ -12,8 +12,9 @@ use tremorplan::Model;
 use tremorplan::dof::Vec7;
 use tremorplan::inference::sensor::{SensorModel, SensorSite, identifiability, parse_mounting};
 use tremorplan::inference::sensor_fit::{Mounting, SensorSetup, infer_sensor};
+use tremorplan::inference::sensor_run::infer_sensor_with_band_rule;
 use tremorplan::inference::sensor_simulate::{Jitter, reading, simulate_imu};
-use tremorplan::inference::sensor_spectrum::{WindowSelection, sensor_spectrum};
+use tremorplan::inference::sensor_spectrum::{SensorSpectrum, WindowSelection, sensor_spectrum};
 use tremorplan::inference::simulate::{SimulationSettings, SyntheticPatient};
 use tremorplan::inference::{Inference, InferenceSettings};
 use tremorplan::recording::imu::{ImuChunk, ImuInfo, ImuSource};
@@ -189,7 +190,18 @@ fn what_each_sensor_can_identify() {
 }
 
 fn settings() -> InferenceSettings {
-    InferenceSettings::default().with_band(Band::new(2.5, 10.0).unwrap())
+    if infer_rule() {
+        InferenceSettings::default()
+    } else {
+        InferenceSettings::default().with_band(Band::new(2.5, 10.0).unwrap())
+    }
+}
+
+/// `TREMORPLAN_SENSOR_STUDY_BAND_RULE=infer`: the band as `infer --sensor` chooses it by default (4–12 Hz, cut
+/// below the accelerometer's second harmonic where it shows: `infer_sensor_with_band_rule`), instead of the
+/// study's own rule (2.5–10 Hz, the top below twice the peak less 1.5 Hz whenever that is lower).
+fn infer_rule() -> bool {
+    std::env::var("TREMORPLAN_SENSOR_STUDY_BAND_RULE").is_ok_and(|v| v == "infer")
 }
 
 #[derive(Debug, Default)]
@@ -247,24 +259,30 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
             )
             .unwrap()
         };
-        let mut spectrum = spectrum_in(s.spectral.band);
-        // As infer's warning advises (inference::warnings::accelerometer_harmonic): a band that ends below twice
-        // the measured peak, where the accelerometer records the tremor's second harmonic.
-        let harmonic_high = tremorplan::inference::warnings::band_top_below_harmonic_hz(spectrum.peak_hz());
-        let mut s = s;
-        if harmonic_high < s.spectral.band.high_hz() {
-            let band = Band::new(s.spectral.band.low_hz(), harmonic_high).unwrap();
-            s = s.with_band(band);
-            spectrum = spectrum_in(band);
-            t.band_cut += 1;
-        }
         let setup = SensorSetup {
             site,
             distance_m: distance,
             offset_m: nalgebra::Vector3::zeros(),
             mounting: Mounting::Unknown,
         };
-        let (fit, report) = infer_sensor(model, &spectrum, &setup, &posture, &s, "all").unwrap();
+        let (fit, report) = if infer_rule() {
+            let run = infer_sensor_with_band_rule(
+                model,
+                &|band| Ok(spectrum_in(band)),
+                &setup,
+                &posture,
+                &s,
+                "all",
+                true,
+                "synthetic",
+                &mut |_| {},
+            )
+            .unwrap();
+            t.band_cut += usize::from(run.report.band_cut.is_some());
+            (run.inference, run.report)
+        } else {
+            study_band_fit(model, &spectrum_in, &setup, &posture, s, &mut t)
+        };
         let truth = patient.amplitudes();
         t.patients += 1;
         let fitted = nalgebra::Matrix3::from_fn(|i, j| report.mounting.mounting[i][j]);
@@ -311,6 +329,29 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
         }
     }
     t
+}
+
+/// The study's own band rule: 2.5–10 Hz, its top below twice the measured peak less 1.5 Hz whenever that is lower
+/// (as infer's warning advises: inference::warnings::accelerometer_harmonic), where the accelerometer records the
+/// tremor's second harmonic.
+fn study_band_fit(
+    model: &Model,
+    spectrum_in: &dyn Fn(Band) -> SensorSpectrum,
+    setup: &SensorSetup,
+    posture: &tremorplan::model::Posture,
+    s: InferenceSettings,
+    t: &mut Tally,
+) -> (Inference, tremorplan::inference::sensor_fit::SensorReport) {
+    let mut spectrum = spectrum_in(s.spectral.band);
+    let harmonic_high = tremorplan::inference::warnings::band_top_below_harmonic_hz(spectrum.peak_hz());
+    let mut s = s;
+    if harmonic_high < s.spectral.band.high_hz() {
+        let band = Band::new(s.spectral.band.low_hz(), harmonic_high).unwrap();
+        s = s.with_band(band);
+        spectrum = spectrum_in(band);
+        t.band_cut += 1;
+    }
+    infer_sensor(model, &spectrum, setup, posture, &s, "all").unwrap()
 }
 
 fn median(v: &mut [f64]) -> f64 {

@@ -210,6 +210,22 @@ def near_flags(c, recs, spans, radius_deg, exclude_self):
     return flag
 
 
+def group_selections(spanned):
+    """(name, mask) per joint group and for all: the spanned entries (coordinate x muscle) about its coordinates."""
+    for gname, ks in GROUPS + (("all", tuple(range(NC))),):
+        sel = np.zeros_like(spanned)
+        sel[list(ks)] = True
+        yield gname, sel & spanned
+
+
+def any_along(flag, spans):
+    """``flag`` (posture x coordinate x muscle) where it holds along any of the muscle's spanned coordinates."""
+    out = np.zeros(flag.shape, dtype=bool)
+    for m in range(NM):
+        out[:, spans[m], m] = flag[:, spans[m], m].any(1)[:, None]
+    return out
+
+
 def rms(v):
     v = v[np.isfinite(v)]
     return 1e3 * math.sqrt(float(np.mean(v ** 2))) if v.size else float("nan")
@@ -253,10 +269,7 @@ def run(args):
     c = C["heldout"]
     e = c["err"]
     acc = []
-    for gname, ks in GROUPS + (("all", tuple(range(NC))),):
-        sel = np.zeros_like(spanned)
-        sel[list(ks)] = True
-        sel &= spanned
+    for gname, sel in group_selections(spanned):
         ce = e[:, sel]
         cc = c["cls"][:, sel]
         acc.append((gname, rms(ce[cc == 0]), rms(ce[(cc == 0) | (cc == 1)]), rms(ce[cc != 4]),
@@ -266,33 +279,23 @@ def run(args):
             "%s %.3f / %.3f / %.3f (%d / %d entries)" % a for a in acc))
     eref = reference_error(c)
     mm = c["cls"] == 2
-    anyj = np.zeros(c["cls"].shape, dtype=bool)
-    for m in range(NM):
-        anyj[:, spans[m], m] = (c["cls"][:, spans[m], m] == 3).any(1)[:, None]
+    anyj = any_along(c["cls"] == 3, spans)
     strict = []
-    for gname, ks in GROUPS + (("all", tuple(range(NC))),):
-        sel = np.zeros_like(spanned)
-        sel[list(ks)] = True
-        sel &= spanned
+    for gname, sel in group_selections(spanned):
         cc, aj = c["cls"][:, sel], anyj[:, sel]
         strict.append((gname, rms(e[:, sel][(cc == 0) & ~aj]), int(((cc == 0) & ~aj).sum())))
     say("held-out RMS over continuous entries of muscles with no jump within +-3 deg along any of their "
         "coordinates, mm: " + "; ".join("%s %.3f (%d entries)" % a for a in strict))
     # kinks: where L is continuous but its slope jumps, which the jump rule (a second difference above 1 mm
     # needs a moment-arm jump of about 57 mm at 1 deg) does not see
-    anyk = np.zeros(c["cls"].shape, dtype=bool)
-    for m in range(NM):
-        anyk[:, spans[m], m] = np.isfinite(c["kloc"][:, spans[m], m]).any(1)[:, None]
+    anyk = any_along(np.isfinite(c["kloc"]), spans)
     kinked = np.isfinite(c["kloc"]) & spanned[None]
     say("held-out kinks (L continuous, a third difference of L at 1 deg within +-3 deg over the step above %g mm: "
         "the moment arm jumps): %d entries (%.1f %%), %d of them continuous" % (
             KINK_MM, int(kinked.sum()), 100.0 * kinked.sum() / (c["cls"] >= 0).sum(),
             int((kinked & (c["cls"] == 0)).sum())))
     nokink = []
-    for gname, ks in GROUPS + (("all", tuple(range(NC))),):
-        sel = np.zeros_like(spanned)
-        sel[list(ks)] = True
-        sel &= spanned
+    for gname, sel in group_selections(spanned):
         cc, ak = c["cls"][:, sel], anyk[:, sel]
         nokink.append((gname, rms(e[:, sel][(cc == 0) & ~ak]), int(((cc == 0) & ~ak).sum()),
                        rms(e[:, sel][(cc == 0) & ak]), int(((cc == 0) & ak).sum())))

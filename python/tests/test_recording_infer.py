@@ -175,8 +175,8 @@ def test_the_default_band_is_cut_below_the_accelerometers_second_harmonic_as_on_
     with pytest.warns(UserWarning, match="second harmonic"):
         whole = tp.infer(csv, sensor="forearm", postures=4, mounting="-y,+x,+z", band=(4, 12))
     assert whole.sensor["band_cut"] is None
-    print(f"default band cut to {cut['fitted_hz']}: reduced chi2 {cut['first_reduced_chi2']:.2f} -> "
-          f"{cut['fitted_reduced_chi2']:.2f}")
+    print(f"default band cut to {cut['fitted_hz']} (harmonic {cut['harmonic_excess']:.1f} x the median): reduced "
+          f"chi2 {whole.reduced_chi2:.2f} -> {cut['fitted_reduced_chi2']:.2f}")
 
 
 def test_a_watch_off_the_forearms_axis_equals_the_cli(cli, watch, tmp_path):

@@ -547,9 +547,9 @@ def infer(
     ``windows``: ``"all"`` samples or only the ``"tremor"`` windows; ``gyro_units`` (deg/s, rad/s) and
     ``acc_units`` (g, m/s2) of a CSV whose header does not state them. :attr:`Inference.sensor` is then
     fit.json's ``sensor``. These options without ``sensor`` are an error, as on the command line. With the
-    default band, a recording whose accelerometer shows the tremor's second harmonic within 4-12 Hz is fitted
-    again in the band that ends below it, and ``Inference.sensor["band_cut"]`` says so (``None`` otherwise);
-    a ``band`` given is fitted as it is, with a warning.
+    default band and an accelerometer, the band ends below twice the measured peak, where the accelerometer
+    records the tremor's second harmonic, and ``Inference.sensor["band_cut"]`` says so (``None`` otherwise); a
+    ``band`` given is fitted as it is, with a warning where the harmonic stands out.
 
     >>> import tremorplan as tp
     >>> fit = tp.infer("watch.csv", sensor="watch", postures=4, band=(4, 10))  # doctest: +SKIP

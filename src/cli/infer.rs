@@ -33,9 +33,9 @@ pub struct InferArgs {
     /// (comma-separated). Default: each recording's mean joint angles (all seven DOF needed).
     #[arg(long, value_name = "NAME|N")]
     posture: Option<String>,
-    /// The band fitted (Hz), START:STOP; default 4:12. With --sensor and the default band, a recording whose
-    /// accelerometer shows the tremor's second harmonic within the band is fitted again in the band that ends
-    /// below it (fit.md says so); a band given is fitted as it is, with a warning.
+    /// The band fitted (Hz), START:STOP; default 4:12. With --sensor, an accelerometer and the default band,
+    /// the band ends 1.5 Hz below twice the measured peak, where an accelerometer records the tremor's second
+    /// harmonic (fit.md says so); a band given is fitted as it is, with a warning where the harmonic stands out.
     #[arg(long, value_name = "START:STOP")]
     band: Option<String>,
     /// Frequency resolution of the Welch spectra (Hz).

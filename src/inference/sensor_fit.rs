@@ -131,48 +131,48 @@ pub struct SensorReport {
     pub identifiability: Identifiability,
     /// The same in sentences.
     pub statements: Vec<String>,
-    /// Set when the default band was cut below the accelerometer's second harmonic and the fit repeated
-    /// ([`crate::inference::sensor_run::infer_sensor_recording`]); `None` when the band fitted is the one
+    /// Set when the default band was cut below the accelerometer's second harmonic
+    /// ([`crate::inference::sensor_run::infer_sensor_with_band_rule`]); `None` when the band fitted is the one
     /// asked for.
     pub band_cut: Option<BandCut>,
 }
 
-/// The default band cut below the tremor's second harmonic in the accelerometer: what was fitted first, what in
-/// the end, and why.
+/// The default band cut below the tremor's second harmonic in the accelerometer: the band asked for, the band
+/// fitted, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct BandCut {
-    /// The band first fitted (Hz): low, high.
+    /// The band asked for (Hz): low, high.
     pub first_hz: [f64; 2],
-    /// The band fitted in the end (Hz): low, high.
+    /// The band fitted (Hz): low, high.
     pub fitted_hz: [f64; 2],
-    /// The accelerometer's power about twice the peak over its median in the first band
-    /// ([`crate::inference::warnings::accelerometer_harmonic_excess`]).
-    pub harmonic_excess: f64,
-    /// The peak frequency (Hz) in the first band.
+    /// The measured peak frequency (Hz): the largest bin of the gyroscope channel with the most band power.
     pub peak_hz: f64,
-    /// The reduced χ² of the fit in the first band.
-    pub first_reduced_chi2: f64,
-    /// The reduced χ² of the fit in the end (the inference's).
+    /// The accelerometer's power within 0.5 Hz of twice the peak over its median in the band asked for
+    /// ([`crate::inference::warnings::harmonic_excess`]); `None` when twice the peak lies outside it.
+    pub harmonic_excess: Option<f64>,
+    /// The reduced χ² of the fit (the inference's).
     pub fitted_reduced_chi2: f64,
 }
 
 impl BandCut {
     /// One sentence for a reader: what was cut and why, and how to fit the whole band.
     pub fn describe(&self) -> String {
+        let excess = match self.harmonic_excess {
+            Some(x) => format!(
+                "; here its power is {x:.1} × the median over {}–{} Hz",
+                self.first_hz[0], self.first_hz[1]
+            ),
+            None => String::new(),
+        };
         format!(
-            "the accelerometer's power about twice the tremor's peak (2 × {:.2} Hz = {:.1} Hz) was {:.1} × its \
-             median over {}–{} Hz: most likely the tremor's second harmonic, which the linear model cannot \
-             explain, so the band was cut to {}–{} Hz (reduced χ² {:.2} there, {:.2} over the whole band); \
-             --band {}:{} fits the whole band",
+            "an accelerometer records a tremor's second harmonic at twice its peak (2 × {:.2} Hz = {:.1} Hz{excess}), \
+             which the linear model cannot explain: the band ends below it, {}–{} Hz (reduced χ² {:.2}); --band {}:{} \
+             fits the whole band",
             self.peak_hz,
             2.0 * self.peak_hz,
-            self.harmonic_excess,
-            self.first_hz[0],
-            self.first_hz[1],
             self.fitted_hz[0],
             self.fitted_hz[1],
             self.fitted_reduced_chi2,
-            self.first_reduced_chi2,
             self.first_hz[0],
             self.first_hz[1]
         )

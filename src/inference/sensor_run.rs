@@ -43,10 +43,10 @@ pub struct SensorRequest<'a> {
     pub acc_units: Option<&'a str>,
     /// The Welch resolution (Hz).
     pub resolution_hz: f64,
-    /// `true` when the settings' band is the default rather than one the user chose: then a fit whose
-    /// accelerometer shows the tremor's second harmonic within the band is repeated in the band below it
-    /// ([`super::warnings::band_below_harmonic`]) and the report says so ([`SensorReport::band_cut`]). `false`:
-    /// the band is fitted as given, with the warning.
+    /// `true` when the settings' band is the default rather than one the user chose: then, with an
+    /// accelerometer, the band ends below twice the measured peak, where the tremor's second harmonic lies
+    /// ([`infer_sensor_with_band_rule`]), and the report says so ([`SensorReport::band_cut`]). `false`: the band
+    /// is fitted as given, with a warning where the harmonic stands out.
     pub band_auto: bool,
 }
 
@@ -123,11 +123,10 @@ pub struct SensorRun {
 /// angles). `note` is told what was done as it is done, for a console (how many windows were labelled tremor,
 /// a band cut); not warnings.
 ///
-/// With [`SensorRequest::band_auto`], a fit whose accelerometer holds the tremor's second harmonic within the
-/// band ([`super::warnings::accelerometer_harmonic_excess`]) is repeated in the band that ends below it
-/// ([`super::warnings::band_below_harmonic`]); [`SensorRun::settings`] then has that band and
-/// [`SensorReport::band_cut`] says what was cut and why. Without it, or when the cut band does not fit, the
-/// band is fitted as given and the run warns.
+/// With [`SensorRequest::band_auto`] and an accelerometer, the band ends below twice the measured peak
+/// ([`infer_sensor_with_band_rule`]); [`SensorRun::settings`] then has that band and [`SensorReport::band_cut`]
+/// says what was cut and why. Without it, the band is fitted as given, with a warning where the accelerometer's
+/// second harmonic stands out within it.
 ///
 /// ```no_run
 /// use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
@@ -308,11 +307,13 @@ pub fn infer_sensor_recording(
 }
 
 /// [`infer_sensor`] with [`infer_sensor_recording`]'s band rule, for a caller that makes the spectra itself
-/// (`spectrum_in` gives the sensor's spectra in a band; the sensor study's synthetic recordings): the fit in the
-/// settings' band, and with `band_auto`, where the accelerometer holds the tremor's second harmonic within it
-/// ([`super::warnings::accelerometer_harmonic_excess`]), the fit again in the band that ends below it
-/// ([`super::warnings::band_below_harmonic`]), [`SensorReport::band_cut`] saying so and `note` told. Without
-/// `band_auto`, or should the cut band not fit, the settings' band's fit with the warning. `source` names the
+/// (`spectrum_in` gives the sensor's spectra in a band; the sensor study's synthetic recordings). With
+/// `band_auto` and an accelerometer, the band ends below twice the measured peak
+/// ([`super::warnings::band_top_below_harmonic`]), where an accelerometer always records the tremor's second
+/// harmonic (the centripetal acceleration and gravity's tilt are second order in the motion), and
+/// [`SensorReport::band_cut`] says so and `note` is told: the rule the sensor study validated. Without
+/// `band_auto`, without an accelerometer, or should the cut band not fit, the settings' band is fitted, with
+/// the warning where the harmonic stands out ([`super::warnings::accelerometer_harmonic`]). `source` names the
 /// recording in the note and the warnings. The [`SensorRun`]'s warnings are the band's only.
 #[allow(clippy::too_many_arguments)]
 pub fn infer_sensor_with_band_rule(
@@ -326,59 +327,56 @@ pub fn infer_sensor_with_band_rule(
     source: &str,
     note: &mut dyn FnMut(&str),
 ) -> Result<SensorRun> {
-    let fit_in = |band: Band| -> Result<(Inference, SensorReport)> {
-        infer_sensor(
-            model,
-            &spectrum_in(band)?,
-            setup,
-            posture,
-            &settings.with_band(band),
-            windows,
-        )
-    };
-    let mut fitted = *settings;
-    let (mut inference, mut report) = fit_in(settings.spectral.band)?;
+    let whole = settings.spectral.band;
+    let first = spectrum_in(whole)?;
+    let accelerometer = first.channels == 6;
+    let peak_hz = first.peak_hz();
     let mut warnings = Vec::new();
-    let first = inference.recordings.first().cloned();
-    if let Some(fit) = first {
-        let cut = super::warnings::accelerometer_harmonic_excess(&fit)
-            .zip(super::warnings::band_below_harmonic(&fit))
-            .filter(|_| band_auto);
-        match cut {
-            Some((excess, high)) => {
-                let band = Band::new(settings.spectral.band.low_hz(), high)?;
-                // Should the cut band not fit, the whole band's fit stands, with the warning.
-                match fit_in(band) {
-                    Ok((cut_inference, mut cut_report)) => {
-                        let cut = BandCut {
-                            first_hz: [settings.spectral.band.low_hz(), settings.spectral.band.high_hz()],
-                            fitted_hz: [band.low_hz(), band.high_hz()],
-                            harmonic_excess: excess,
-                            peak_hz: fit.peak_hz,
-                            first_reduced_chi2: inference.reduced_chi2,
-                            fitted_reduced_chi2: cut_inference.reduced_chi2,
-                        };
-                        note(&format!("{source}: {}", cut.describe()));
-                        cut_report.band_cut = Some(cut);
-                        (inference, report) = (cut_inference, cut_report);
-                        fitted = settings.with_band(band);
-                    }
-                    Err(e) => {
-                        warnings.extend(super::warnings::accelerometer_harmonic(source, &fit));
-                        warnings.push(format!(
-                            "{source}: fitting again in {band}, below the second harmonic, failed ({e}): the whole \
-                             band's fit is reported"
-                        ));
-                    }
-                }
+    let cut_top =
+        super::warnings::band_top_below_harmonic(peak_hz, whole.high_hz()).filter(|_| band_auto && accelerometer);
+    if let Some(high) = cut_top {
+        let band = Band::new(whole.low_hz(), high)?;
+        let cut_settings = settings.with_band(band);
+        match spectrum_in(band)
+            .and_then(|spectrum| infer_sensor(model, &spectrum, setup, posture, &cut_settings, windows))
+        {
+            Ok((inference, mut report)) => {
+                let acc: Vec<f64> = first
+                    .measured
+                    .iter()
+                    .map(|m| (3..first.channels).map(|c| m[(c, c)].re).sum())
+                    .collect();
+                let cut = BandCut {
+                    first_hz: [whole.low_hz(), whole.high_hz()],
+                    fitted_hz: [band.low_hz(), band.high_hz()],
+                    peak_hz,
+                    harmonic_excess: super::warnings::harmonic_excess(&first.frequencies_hz, &acc, peak_hz),
+                    fitted_reduced_chi2: inference.reduced_chi2,
+                };
+                note(&format!("{source}: {}", cut.describe()));
+                report.band_cut = Some(cut);
+                return Ok(SensorRun {
+                    inference,
+                    report,
+                    settings: cut_settings,
+                    warnings,
+                });
             }
-            None => warnings.extend(super::warnings::accelerometer_harmonic(source, &fit)),
+            // Should the cut band not fit, the whole band's fit stands, with the warnings.
+            Err(e) => warnings.push(format!(
+                "{source}: fitting in {band}, below the tremor's second harmonic, failed ({e}): the whole band's fit \
+                 is reported"
+            )),
         }
+    }
+    let (inference, report) = infer_sensor(model, &first, setup, posture, settings, windows)?;
+    if let Some(fit) = inference.recordings.first() {
+        warnings.extend(super::warnings::accelerometer_harmonic(source, fit));
     }
     Ok(SensorRun {
         inference,
         report,
-        settings: fitted,
+        settings: *settings,
         warnings,
     })
 }

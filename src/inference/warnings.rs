@@ -191,32 +191,66 @@ pub fn accelerometer_harmonic_excess(fit: &RecordingFit) -> Option<f64> {
         .filter(|(name, _)| name.starts_with("acc_"))
         .map(|(_, psd)| psd)
         .collect();
-    let f = &fit.frequencies_hz;
-    if acc.is_empty() || f.is_empty() || fit.peak_hz.is_nan() || fit.peak_hz <= 0.0 {
+    if acc.is_empty() {
         return None;
     }
-    let harmonic = 2.0 * fit.peak_hz;
-    let total: Vec<f64> = (0..f.len()).map(|k| acc.iter().map(|p| p[k]).sum()).collect();
-    let near: Vec<f64> = (0..f.len())
-        .filter(|&k| (f[k] - harmonic).abs() <= HARMONIC_HALF_WIDTH_HZ + 1e-9)
-        .map(|k| total[k])
+    let total: Vec<f64> = (0..fit.frequencies_hz.len())
+        .map(|k| acc.iter().map(|p| p[k]).sum())
+        .collect();
+    harmonic_excess(&fit.frequencies_hz, &total, fit.peak_hz).filter(|&excess| excess > HARMONIC_EXCESS)
+}
+
+/// The mean of `psd` (one value per bin of `frequencies_hz`) within [`HARMONIC_HALF_WIDTH_HZ`] of twice
+/// `peak_hz`, over its median across the bins: how far the second harmonic stands out of the band. `None` when
+/// no bin lies that near twice the peak (or the peak is not a frequency).
+///
+/// ```
+/// use tremorplan::inference::warnings::harmonic_excess;
+/// let f: Vec<f64> = (0..33).map(|k| 4.0 + 0.25 * k as f64).collect();
+/// let psd: Vec<f64> = f.iter().map(|&x| if (x - 12.0).abs() <= 0.5 { 10.0 } else { 1.0 }).collect();
+/// assert_eq!(harmonic_excess(&f, &psd, 6.0), Some(10.0));
+/// assert_eq!(harmonic_excess(&f, &psd, 7.0), None); // 14 Hz is outside the bins
+/// ```
+pub fn harmonic_excess(frequencies_hz: &[f64], psd: &[f64], peak_hz: f64) -> Option<f64> {
+    if frequencies_hz.is_empty() || psd.len() != frequencies_hz.len() || peak_hz.is_nan() || peak_hz <= 0.0 {
+        return None;
+    }
+    let harmonic = 2.0 * peak_hz;
+    let near: Vec<f64> = frequencies_hz
+        .iter()
+        .zip(psd)
+        .filter(|(f, _)| (*f - harmonic).abs() <= HARMONIC_HALF_WIDTH_HZ + 1e-9)
+        .map(|(_, p)| *p)
         .collect();
     if near.is_empty() {
         return None;
     }
-    let mut sorted = total.clone();
+    let mut sorted = psd.to_vec();
     sorted.sort_by(f64::total_cmp);
     let median = sorted[sorted.len() / 2];
     let excess = near.iter().sum::<f64>() / near.len() as f64 / median;
-    (excess > HARMONIC_EXCESS).then_some(excess)
+    excess.is_finite().then_some(excess)
 }
 
-/// The top (Hz) of a band that leaves the second harmonic of `fit`'s peak out ([`band_top_below_harmonic_hz`]),
-/// when that band still holds the peak with 1 Hz to spare and is narrower than the one fitted; `None` otherwise.
+/// The top (Hz) of a band that leaves the second harmonic of `fit`'s peak out ([`band_top_below_harmonic`]
+/// with the top of the band fitted).
 pub fn band_below_harmonic(fit: &RecordingFit) -> Option<f64> {
-    let high = band_top_below_harmonic_hz(fit.peak_hz);
-    let top = fit.frequencies_hz.last().copied()?;
-    (high >= fit.peak_hz + 1.0 && high < top).then_some(high)
+    band_top_below_harmonic(fit.peak_hz, *fit.frequencies_hz.last()?)
+}
+
+/// The top (Hz) of a band that leaves the second harmonic of a peak at `peak_hz` out
+/// ([`band_top_below_harmonic_hz`]), when that is below `band_top_hz` and still holds the peak with 1 Hz to
+/// spare; `None` otherwise (the band already ends below it, or a cut band would hardly hold the peak).
+///
+/// ```
+/// use tremorplan::inference::warnings::band_top_below_harmonic;
+/// assert_eq!(band_top_below_harmonic(5.75, 12.0), Some(10.0));
+/// assert_eq!(band_top_below_harmonic(6.75, 12.0), None); // 12 Hz already ends 1.5 Hz below 13.5
+/// assert_eq!(band_top_below_harmonic(2.0, 12.0), None); // 2.5 Hz would leave the peak no room
+/// ```
+pub fn band_top_below_harmonic(peak_hz: f64, band_top_hz: f64) -> Option<f64> {
+    let high = band_top_below_harmonic_hz(peak_hz);
+    (high >= peak_hz + 1.0 && high < band_top_hz).then_some(high)
 }
 
 /// An angle (rad) in degrees to 0.1°, without a sign on zero (`-0.0`).

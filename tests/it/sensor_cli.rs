@@ -443,7 +443,10 @@ fn an_accelerometers_second_harmonic_in_a_band_given_is_a_warning_and_the_defaul
         harmonic_warning(&auto).is_none(),
         "the cut band leaves the harmonic out: {e}"
     );
-    assert!(e.contains("the band was cut to") && !e.contains("WARNING: "), "{e}");
+    assert!(
+        e.contains("the band ends below it, 4–") && !e.contains("WARNING: "),
+        "{e}"
+    );
     let cut = &auto["sensor"]["band_cut"];
     assert_eq!(cut["first_hz"], serde_json::json!([4.0, 12.0]), "{cut}");
     let (low, high) = advised.split_once(':').unwrap();
@@ -453,7 +456,10 @@ fn an_accelerometers_second_harmonic_in_a_band_given_is_a_warning_and_the_defaul
         serde_json::json!(advised_hz),
         "the band the warning advises: {cut}"
     );
-    assert_eq!(cut["first_reduced_chi2"].as_f64(), Some(whole_chi2));
+    assert!(
+        cut["harmonic_excess"].as_f64().is_some_and(|x| x > 3.0),
+        "the harmonic stands out: {cut}"
+    );
     assert!(
         md.contains("**The band was cut:**") && md.contains("--band 4:12 fits the whole band"),
         "{md}"

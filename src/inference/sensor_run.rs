@@ -255,20 +255,18 @@ pub fn infer_sensor_recording(
         offset_m: placement.offset_m,
         mounting,
     };
-    let spectrum_in = |band: Band| -> Result<SensorSpectrum> {
-        let mut source = open_imu(path, units)?;
-        sensor_spectrum(
-            source.as_mut(),
-            &tremor_settings.resample,
-            band,
-            request.resolution_hz,
-            selection.clone(),
-        )
-    };
+    let mut source = open_imu(path, units)?;
+    let spectrum = sensor_spectrum(
+        source.as_mut(),
+        &tremor_settings.resample,
+        settings.spectral.band,
+        request.resolution_hz,
+        selection,
+    )?;
     let source = path.display().to_string();
     let fitted = infer_sensor_with_band_rule(
         model,
-        &spectrum_in,
+        spectrum,
         &setup,
         &posture,
         settings,
@@ -307,7 +305,7 @@ pub fn infer_sensor_recording(
 }
 
 /// [`infer_sensor`] with [`infer_sensor_recording`]'s band rule, for a caller that makes the spectra itself
-/// (`spectrum_in` gives the sensor's spectra in a band; the sensor study's synthetic recordings). With
+/// (`first`: the sensor's spectra in the settings' band; the sensor study's synthetic recordings). With
 /// `band_auto` and an accelerometer, the band ends below twice the measured peak
 /// ([`super::warnings::band_top_below_harmonic`]), where an accelerometer always records the tremor's second
 /// harmonic (the centripetal acceleration and gravity's tilt are second order in the motion), and
@@ -318,7 +316,7 @@ pub fn infer_sensor_recording(
 #[allow(clippy::too_many_arguments)]
 pub fn infer_sensor_with_band_rule(
     model: &Model,
-    spectrum_in: &dyn Fn(Band) -> Result<SensorSpectrum>,
+    first: SensorSpectrum,
     setup: &SensorSetup,
     posture: &Posture,
     settings: &InferenceSettings,
@@ -328,7 +326,6 @@ pub fn infer_sensor_with_band_rule(
     note: &mut dyn FnMut(&str),
 ) -> Result<SensorRun> {
     let whole = settings.spectral.band;
-    let first = spectrum_in(whole)?;
     let accelerometer = first.channels == 6;
     let peak_hz = first.peak_hz();
     let mut warnings = Vec::new();
@@ -337,9 +334,8 @@ pub fn infer_sensor_with_band_rule(
     if let Some(high) = cut_top {
         let band = Band::new(whole.low_hz(), high)?;
         let cut_settings = settings.with_band(band);
-        match spectrum_in(band)
-            .and_then(|spectrum| infer_sensor(model, &spectrum, setup, posture, &cut_settings, windows))
-        {
+        // the cut band's bins of the same spectra: the recording is not read again
+        match infer_sensor(model, &first.within(band), setup, posture, &cut_settings, windows) {
             Ok((inference, mut report)) => {
                 let acc: Vec<f64> = first
                     .measured

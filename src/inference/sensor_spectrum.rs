@@ -88,6 +88,49 @@ impl SensorSpectrum {
         self.frequencies_hz.get(m).copied().unwrap_or(f64::NAN)
     }
 
+    /// The same spectra over the bins of `band` only, which must lie within this spectrum's band: what
+    /// [`sensor_spectrum`] computes for `band` from the same samples (the band selects bins; the segments, and
+    /// everything else, do not depend on it), without reading the recording again.
+    ///
+    /// ```
+    /// # use tremorplan::inference::sensor_spectrum::SensorSpectrum;
+    /// # use tremorplan::recording::spectrum::Band;
+    /// # fn check(s: &SensorSpectrum) {
+    /// let cut = s.within(Band::new(4.0, 10.0).unwrap());
+    /// assert!(cut.frequencies_hz.iter().all(|&f| (4.0..=10.0).contains(&f)));
+    /// # }
+    /// ```
+    pub fn within(&self, band: Band) -> SensorSpectrum {
+        let df = self.resolution_hz;
+        // the bin rule of `sensor_spectrum`
+        let lo = ((band.low_hz() / df) * (1.0 - 1e-12)).ceil() as usize;
+        let hi = ((band.high_hz() / df) * (1.0 + 1e-12)).floor() as usize;
+        let keep = |f: &f64| {
+            let m = (f / df).round() as usize;
+            lo <= m && m <= hi
+        };
+        let (frequencies_hz, measured) = self
+            .frequencies_hz
+            .iter()
+            .zip(&self.measured)
+            .filter(|(f, _)| keep(f))
+            .map(|(f, m)| (*f, m.clone()))
+            .unzip();
+        SensorSpectrum {
+            source: self.source.clone(),
+            channels: self.channels,
+            rate_hz: self.rate_hz,
+            resolution_hz: self.resolution_hz,
+            frequencies_hz,
+            measured,
+            segments: self.segments,
+            effective_segments: self.effective_segments,
+            used_s: self.used_s,
+            mean_acc_m_s2: self.mean_acc_m_s2,
+            resampling: self.resampling.clone(),
+        }
+    }
+
     /// The mean specific force as a vector, if measured.
     pub fn mean_acc(&self) -> Option<Vector3<f64>> {
         self.mean_acc_m_s2.map(Vector3::from)

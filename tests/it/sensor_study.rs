@@ -11,10 +11,10 @@ use nalgebra::Matrix3;
 use tremorplan::Model;
 use tremorplan::dof::Vec7;
 use tremorplan::inference::sensor::{SensorModel, SensorSite, identifiability, parse_mounting};
-use tremorplan::inference::sensor_fit::{Mounting, SensorSetup, infer_sensor};
+use tremorplan::inference::sensor_fit::{Mounting, SensorSetup};
 use tremorplan::inference::sensor_run::infer_sensor_with_band_rule;
 use tremorplan::inference::sensor_simulate::{Jitter, reading, simulate_imu};
-use tremorplan::inference::sensor_spectrum::{SensorSpectrum, WindowSelection, sensor_spectrum};
+use tremorplan::inference::sensor_spectrum::{WindowSelection, sensor_spectrum};
 use tremorplan::inference::simulate::{SimulationSettings, SyntheticPatient};
 use tremorplan::inference::{Inference, InferenceSettings};
 use tremorplan::recording::imu::{ImuChunk, ImuInfo, ImuSource};
@@ -197,9 +197,9 @@ fn settings() -> InferenceSettings {
     }
 }
 
-/// `TREMORPLAN_SENSOR_STUDY_BAND_RULE=infer`: the band as `infer --sensor` chooses it by default (4–12 Hz, its
-/// top below twice the peak less 1.5 Hz: `infer_sensor_with_band_rule`; measured 96.0 % coverage for the watch and
-/// 96.6 % for the hand sensor on 200 patients), instead of the study's own rule (2.5–10 Hz, the top likewise).
+/// `TREMORPLAN_SENSOR_STUDY_BAND_RULE=infer`: `infer --sensor`'s default band (4–12 Hz; measured 96.0 % coverage
+/// for the watch and 96.6 % for the hand sensor on 200 patients) instead of the study's own 2.5–10 Hz; in both the
+/// top ends below twice the measured peak less 1.5 Hz (`infer_sensor_with_band_rule`).
 fn infer_rule() -> bool {
     std::env::var("TREMORPLAN_SENSOR_STUDY_BAND_RULE").is_ok_and(|v| v == "infer")
 }
@@ -248,41 +248,37 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
             tremorplan::inference::sensor::rotation_about(&axis, 2.0 * std::f64::consts::PI * rng.uniform());
         let sensor = SensorModel::new(site, distance, truth_mounting, true);
         let chunk = simulate_imu(model, &posture, &patient, &sensor, &sim, Jitter::LikeVerilyWatch, 0).unwrap();
-        let spectrum_in = |band: Band| {
-            let mut source = Mem::new(chunk.clone(), &format!("synthetic {} patient {seed}", site.name()));
-            sensor_spectrum(
-                &mut source,
-                &ResampleSettings::default(),
-                band,
-                0.25,
-                WindowSelection::All,
-            )
-            .unwrap()
-        };
+        let mut source = Mem::new(chunk, &format!("synthetic {} patient {seed}", site.name()));
+        let spectrum = sensor_spectrum(
+            &mut source,
+            &ResampleSettings::default(),
+            s.spectral.band,
+            0.25,
+            WindowSelection::All,
+        )
+        .unwrap();
         let setup = SensorSetup {
             site,
             distance_m: distance,
             offset_m: nalgebra::Vector3::zeros(),
             mounting: Mounting::Unknown,
         };
-        let (fit, report) = if infer_rule() {
-            let run = infer_sensor_with_band_rule(
-                model,
-                &|band| Ok(spectrum_in(band)),
-                &setup,
-                &posture,
-                &s,
-                "all",
-                true,
-                "synthetic",
-                &mut |_| {},
-            )
-            .unwrap();
-            t.band_cut += usize::from(run.report.band_cut.is_some());
-            (run.inference, run.report)
-        } else {
-            study_band_fit(model, &spectrum_in, &setup, &posture, s, &mut t)
-        };
+        // Both bands end below twice the measured peak, where the accelerometer records the tremor's second
+        // harmonic (infer's rule: inference::sensor_run::infer_sensor_with_band_rule).
+        let run = infer_sensor_with_band_rule(
+            model,
+            spectrum,
+            &setup,
+            &posture,
+            &s,
+            "all",
+            true,
+            "synthetic",
+            &mut |_| {},
+        )
+        .unwrap();
+        t.band_cut += usize::from(run.report.band_cut.is_some());
+        let (fit, report) = (run.inference, run.report);
         let truth = patient.amplitudes();
         t.patients += 1;
         let fitted = nalgebra::Matrix3::from_fn(|i, j| report.mounting.mounting[i][j]);
@@ -329,29 +325,6 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
         }
     }
     t
-}
-
-/// The study's own band rule: 2.5–10 Hz, its top below twice the measured peak less 1.5 Hz whenever that is lower
-/// (as infer's warning advises: inference::warnings::accelerometer_harmonic), where the accelerometer records the
-/// tremor's second harmonic.
-fn study_band_fit(
-    model: &Model,
-    spectrum_in: &dyn Fn(Band) -> SensorSpectrum,
-    setup: &SensorSetup,
-    posture: &tremorplan::model::Posture,
-    s: InferenceSettings,
-    t: &mut Tally,
-) -> (Inference, tremorplan::inference::sensor_fit::SensorReport) {
-    let mut spectrum = spectrum_in(s.spectral.band);
-    let harmonic_high = tremorplan::inference::warnings::band_top_below_harmonic_hz(spectrum.peak_hz());
-    let mut s = s;
-    if harmonic_high < s.spectral.band.high_hz() {
-        let band = Band::new(s.spectral.band.low_hz(), harmonic_high).unwrap();
-        s = s.with_band(band);
-        spectrum = spectrum_in(band);
-        t.band_cut += 1;
-    }
-    infer_sensor(model, &spectrum, setup, posture, &s, "all").unwrap()
 }
 
 fn median(v: &mut [f64]) -> f64 {

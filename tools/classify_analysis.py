@@ -400,12 +400,12 @@ def run(args):
             100.0 * (big & unrel).sum() / max(1, big.sum()), UNRELIABLE_SIGMA_MM,
             100.0 * (unrel & okh).sum() / okh.sum()))
     # the kinks as recorded discontinuities too (validation's, same neighbourhood): measured, not used
-    flk = near_flags(ch, records(cv, spans, kinks=True), spans, radius, exclude_self=False)
+    recs_k = records(cv, spans, kinks=True)
+    flk = near_flags(ch, recs_k, spans, radius, exclude_self=False)
     unrel_k = (np.broadcast_to(flk[:, None, :], eh.shape) & spanned[None]) | (sh > UNRELIABLE_SIGMA_MM * 1e-3)
     say("held-out, with the validation's %d kinks among the recorded discontinuities (not used): %.1f %% of the "
         "entries with error > 2 mm flagged, %.1f %% of all entries flagged" % (
-            sum(1 for m in range(NM) for k in spans[m] for i in range(cv["q"].shape[0])
-                if cv["cls"][i, k, m] not in (3, 4) and np.isfinite(cv["kloc"][i, k, m])),
+            sum(1 for r in recs_k if r[0] == "kink"),
             100.0 * (big & unrel_k).sum() / max(1, big.sum()), 100.0 * (unrel_k & okh).sum() / okh.sum()))
     for gname, ks in GROUPS:
         sel = okh.copy()

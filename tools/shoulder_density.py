@@ -3,7 +3,7 @@
 
 tremorplan shoulder-density study. ``tools/shoulder_refits.py`` showed that the surface's shoulder error is bias
 at the fitter's 16000 training postures; this tool measures what more samples and finer pieces would buy, and how
-much of the error sits near OpenSim's length jumps. Three subcommands:
+much of the error sits near OpenSim's length jumps. Five subcommands:
 
 1. ``scan`` (OpenSim + numpy): at the fitter's 3000 held-out postures (same seed and draws as
    ``tools/fit_moment_arm_surface.py``), every muscle's length L at 1-deg offsets -15..15 deg along each of the
@@ -17,7 +17,13 @@ much of the error sits near OpenSim's length jumps. Three subcommands:
    ``--step-deg`` spacing at most (their fitted ranges, ends included; the elbow at 90 deg, the other
    coordinates at 0: the lattice serves only the muscles that span the shoulder alone), cached as
    ``CACHE/lattice_NNNN.npz`` chunks of 2000 and ``CACHE/axes.npz``.
-4. ``analyse`` (numpy only), from the classifier's cache (``tools/classify_reference.py sample``: the held-out
+4. ``refine`` (OpenSim + numpy): around each held-out posture where a ``lattice`` leaves a trustworthy shoulder
+   entry to the surface (no ENO stencil within ``--threshold`` mm of third difference), every muscle's L on the
+   6 x 6 x 6 nodes of that lattice refined by each of ``--factors`` (its steps divided by the factor, so its
+   nodes are among them), the other coordinates as in ``lattice``: the nodes a refinement of the lattice next to
+   OpenSim's discontinuities would add there. Cached as ``CACHE/need.npz`` (the postures) and
+   ``CACHE/xF/lengths_NNNN.npz`` chunks of 2000 per factor F.
+5. ``analyse`` (numpy only), from the classifier's cache (``tools/classify_reference.py sample``: the held-out
    classes, ``computeMomentArm`` and the surface's errors), the fitter's samples cache and the two caches above:
    - per distance d, the held-out RMS over trustworthy shoulder entries whose posture has no length jump (second
      difference of L at 1 deg above 1 mm, the classifier's rule) within d deg along any shoulder coordinate;
@@ -40,7 +46,11 @@ much of the error sits near OpenSim's length jumps. Three subcommands:
      third difference at 1 deg over the step above the classifier's 1 mm) against ``computeMomentArm`` and
      against -dL/dq by the classifier's differences; the three muscles that cross the elbow too (their L at the
      lattice's one elbow posture: their shoulder moment arms if L separates) and the shoulder's joint group as the
-     issue scores it (every trustworthy entry about the shoulder's coordinates, lattice or surface).
+     issue scores it (every trustworthy entry about the shoulder's coordinates, lattice or surface);
+   - with ``--refine-cache`` (and the one ``--lattice-cache`` it refines): the shoulder's joint group again, each
+     refinement in ascending factor serving (ENO, the same threshold) the entries the coarser levels left, and
+     what refining every rough cell of the whole lattice would store (per muscle, the share of rough cells, and
+     the refined lengths their blocks add).
    Prints every number ``tools/README.md`` ("What more samples buy") quotes.
 
 Example (repository root, ``../shared`` next to it; ``scan`` about 15 minutes, ``lengths`` 200000 about 7 minutes,
@@ -55,6 +65,15 @@ Example (repository root, ``../shared`` next to it; ``scan`` about 15 minutes, `
     /tmp/osenv/bin/python tools/shoulder_density.py analyse --classes-cache /tmp/ma_cache \\
         --samples-cache /tmp/fit/samples.npz --scan-cache /tmp/shoulder_scan --lengths-cache /tmp/shoulder_lengths \\
         --lattice-cache /tmp/shoulder_lattice4
+    # at 3 deg (338184 nodes), refined around the postures it leaves to the surface (850 postures: 183600 lengths
+    # per factor, about 7 minutes each)
+    /tmp/osenv/bin/python tools/shoulder_density.py lattice --osim ../shared/models/MOBL_ARMS_41.osim \\
+        --scale-factors ../shared/models/effective_scale_factors.json --cache /tmp/shoulder_lattice3 --step-deg 3
+    /tmp/osenv/bin/python tools/shoulder_density.py refine --osim ../shared/models/MOBL_ARMS_41.osim \\
+        --scale-factors ../shared/models/effective_scale_factors.json --classes-cache /tmp/ma_cache \\
+        --lattice-cache /tmp/shoulder_lattice3 --cache /tmp/shoulder_refine --factors 3,6
+    python3 tools/shoulder_density.py analyse --classes-cache /tmp/ma_cache --lattice-cache /tmp/shoulder_lattice3 \\
+        --lattice-thresholds 1 --refine-cache /tmp/shoulder_refine
 """
 
 import os
@@ -85,6 +104,7 @@ WRAP_FAILURE_M = 0.075                   # the fitter's default --wrap-failure-m
 LATTICE_BAD_M = 0.15                     # a lattice node this far from the muscle's median length is a wrap failure
 LATTICE_REST_DEG = (90.0, 0.0, 0.0, 0.0)  # elbow, pro_sup, flexion, deviation at the lattice's nodes
 STENCIL = 4                              # cubic Lagrange interpolation
+ENO_SHIFTS = (-1, 0, 1)                  # a stencil's shift from the centred one, per axis
 
 
 # ----------------------------------------------------------------------------------------------
@@ -335,10 +355,8 @@ def lagrange(t, nodes):
     return w, dw
 
 
-def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds, fd=None, disc=None):
-    """ENO lattice interpolation of the shoulder-only muscles, the surface where no stencil is smooth enough.
-    With ``fd`` (-dL/dq by the classifier's differences) and ``disc`` (``discontinuity_distance``), the entries the
-    lattice serves split by distance to OpenSim's nearest discontinuity, against both references."""
+def load_lattice(cache):
+    """The lattice's axes (rad) and L (m, nodes x muscles), wrap-failure nodes NaN."""
     z = np.load(os.path.join(cache, "axes.npz"))
     axes = [z["a%d" % a] for a in range(len(SHOULDER))]
     shape = tuple(len(a) for a in axes)
@@ -347,42 +365,72 @@ def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds, fd=None, disc=None):
         raise SystemExit("error: %s holds %d of the lattice's %d nodes (rerun the lattice subcommand)" % (
             cache, L.shape[0], int(np.prod(shape))))
     L = L.reshape(shape + (cr.NM,))
-    L = np.where(np.abs(L - np.nanmedian(L, axis=(0, 1, 2))) > LATTICE_BAD_M, np.nan, L)
-    steps = [a[1] - a[0] for a in axes]
-    shifts = (-1, 0, 1)
+    return axes, np.where(np.abs(L - np.nanmedian(L, axis=(0, 1, 2))) > LATTICE_BAD_M, np.nan, L)
+
+
+def eno_axes(t, shape, steps):
+    """Per shoulder axis and stencil shift (-1, 0, 1): the stencil's nodes, Lagrange weights and derivative weights
+    (per rad) at lattice coordinates t (one (N,) array per axis)."""
     per_axis = {}
-    for a, k in enumerate(SHOULDER):
-        step = steps[a]
-        t = (qh[:, k] - axes[a][0]) / step
-        for s in shifts:
-            first = np.clip(np.floor(t).astype(int) - 1 + s, 0, shape[a] - STENCIL)
+    for a in range(len(SHOULDER)):
+        for s in ENO_SHIFTS:
+            first = np.clip(np.floor(t[a]).astype(int) - 1 + s, 0, shape[a] - STENCIL)
             nodes = first[:, None] + np.arange(STENCIL)[None, :]
-            w, dw = lagrange(t, nodes.astype(float))
-            per_axis[a, s] = (nodes, w, dw / step)
-    muscles = [m for m in range(cr.NM) if list(spans[m]) == list(SHOULDER)]
-    # the muscles that cross the elbow too: the lattice holds their L at one elbow posture only, which serves
-    # their shoulder moment arms if L separates into a shoulder part and an elbow part (measured below)
-    crossing = [m for m in range(cr.NM) if set(SHOULDER) < set(spans[m])]
+            w, dw = lagrange(t[a], nodes.astype(float))
+            per_axis[a, s] = (nodes, w, dw / steps[a])
+    return per_axis
+
+
+def eno_arms(values, per_axis):
+    """ENO cubic interpolation of one muscle's L: ``values(n0, n1, n2)`` gives the stencil's L (N x 4 x 4 x 4);
+    returns the moment arms -dL/dq (N x 3, m) of the smoothest of the 27 stencils and its roughness (its largest
+    third difference, m; inf where a node is missing)."""
+    best, best_rough = None, None
+    for combo in itertools.product(ENO_SHIFTS, repeat=len(SHOULDER)):
+        (n0, w0, d0), (n1, w1, d1), (n2, w2, d2) = (per_axis[a, s] for a, s in enumerate(combo))
+        V = values(n0[:, :, None, None], n1[:, None, :, None], n2[:, None, None, :])
+        third = [np.abs(np.diff(V, 3, axis=a + 1)).max(axis=(1, 2, 3)) for a in range(len(SHOULDER))]
+        r = np.nan_to_num(np.max(third, axis=0), nan=np.inf)
+        r = r + 1e-15 * sum(abs(s) for s in combo)      # ties go to the centred stencil
+        arms = np.stack([-np.einsum("nabc,na,nb,nc->n", V, d0, w1, w2),
+                         -np.einsum("nabc,na,nb,nc->n", V, w0, d1, w2),
+                         -np.einsum("nabc,na,nb,nc->n", V, w0, w1, d2)], axis=1)
+        if best is None:
+            best, best_rough = arms, r
+        else:
+            better = r < best_rough
+            best[better], best_rough = arms[better], np.minimum(r, best_rough)
+    return best, best_rough
+
+
+def lattice_muscles(spans):
+    """The shoulder-only muscles and the muscles that cross the elbow too (the lattice holds their L at one elbow
+    posture only, which serves their shoulder moment arms if L separates into a shoulder and an elbow part)."""
+    return ([m for m in range(cr.NM) if list(spans[m]) == list(SHOULDER)],
+            [m for m in range(cr.NM) if set(SHOULDER) < set(spans[m])])
+
+
+def lattice_predict(axes, L, qh, muscles):
+    """Per muscle, the lattice's ENO moment arms and roughness at the postures qh."""
+    shape, steps = L.shape[:3], [a[1] - a[0] for a in axes]
+    per_axis = eno_axes([(qh[:, k] - axes[a][0]) / steps[a] for a, k in enumerate(SHOULDER)], shape, steps)
+    out = {}
+    for m in muscles:
+        out[m] = eno_arms(lambda n0, n1, n2: L[n0, n1, n2, m], per_axis)
+    return out
+
+
+def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds, fd=None, disc=None):
+    """ENO lattice interpolation of the shoulder-only muscles, the surface where no stencil is smooth enough.
+    With ``fd`` (-dL/dq by the classifier's differences) and ``disc`` (``discontinuity_distance``), the entries the
+    lattice serves split by distance to OpenSim's nearest discontinuity, against both references."""
+    axes, L = load_lattice(cache)
+    shape, steps = L.shape[:3], [a[1] - a[0] for a in axes]
+    muscles, crossing = lattice_muscles(spans)
     print("lattice at %s deg (%s nodes): %d shoulder-only muscles" % (
         "/".join("%.2f" % math.degrees(s) for s in steps), " x ".join(str(n) for n in shape), len(muscles)))
-    pred, rough = {}, {}
-    for m in muscles + crossing:
-        best, best_rough = None, None
-        for combo in itertools.product(shifts, repeat=len(SHOULDER)):
-            (n0, w0, d0), (n1, w1, d1), (n2, w2, d2) = (per_axis[a, s] for a, s in enumerate(combo))
-            V = L[n0[:, :, None, None], n1[:, None, :, None], n2[:, None, None, :], m]
-            third = [np.abs(np.diff(V, 3, axis=a + 1)).max(axis=(1, 2, 3)) for a in range(len(SHOULDER))]
-            r = np.nan_to_num(np.max(third, axis=0), nan=np.inf)
-            r = r + 1e-15 * sum(abs(s) for s in combo)      # ties go to the centred stencil
-            arms = np.stack([-np.einsum("nabc,na,nb,nc->n", V, d0, w1, w2),
-                             -np.einsum("nabc,na,nb,nc->n", V, w0, d1, w2),
-                             -np.einsum("nabc,na,nb,nc->n", V, w0, w1, d2)], axis=1)
-            if best is None:
-                best, best_rough = arms, r
-            else:
-                better = r < best_rough
-                best[better], best_rough = arms[better], np.minimum(r, best_rough)
-        pred[m], rough[m] = best, best_rough
+    fitted = lattice_predict(axes, L, qh, muscles + crossing)
+    pred, rough = {m: v[0] for m, v in fitted.items()}, {m: v[1] for m, v in fitted.items()}
     for threshold in thresholds:
         used_e, used_s, other_s, rows = [], [], [], []
         for m in muscles:
@@ -448,16 +496,173 @@ def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds, fd=None, disc=None):
                       100.0 * cnt / tot, rms_mm(lr), rms_mm(lf[np.isfinite(lf)]), rms_mm(sr)), flush=True)
 
 
-def cmd_analyse(args):
+REFINE_BLOCK = 6                         # refined nodes per axis around a posture: its cell's 27 ENO stencils
+
+
+def unserved_postures(axes, L, qh, cls, spans, threshold_m):
+    """The postures where the lattice leaves a trustworthy shoulder entry of a muscle it holds to the surface (no
+    stencil's third difference within ``threshold_m``), and the lattice's fit there."""
+    muscles, crossing = lattice_muscles(spans)
+    fitted = lattice_predict(axes, L, qh, muscles + crossing)
+    need = np.zeros(qh.shape[0], dtype=bool)
+    for m, (_, rough) in fitted.items():
+        for k in SHOULDER:
+            need |= (cls[:, k, m] == 0) & (rough > threshold_m)
+    return need, fitted
+
+
+def refined_blocks(axes, qh, factor):
+    """Per posture, the 6 x 6 x 6 nodes of the lattice refined ``factor`` times (each step divided by it, so the
+    lattice's nodes are among them) around it: the nodes (rad, N x 6 x 6 x 6 x 3), the posture's coordinates in
+    its block (one (N,) array per axis) and the refined steps (rad)."""
+    per_axis, t, steps = [], [], []
+    for a, k in enumerate(SHOULDER):
+        h = (axes[a][1] - axes[a][0]) / factor
+        n = (len(axes[a]) - 1) * factor + 1
+        u = (qh[:, k] - axes[a][0]) / h
+        first = np.clip(np.floor(u) - 2, 0, n - REFINE_BLOCK)
+        per_axis.append(axes[a][0] + h * (first[:, None] + np.arange(REFINE_BLOCK)[None, :]))
+        t.append(u - first)
+        steps.append(h)
+    B = REFINE_BLOCK
+    nodes = np.stack([np.broadcast_to(per_axis[0][:, :, None, None], (len(qh), B, B, B)),
+                      np.broadcast_to(per_axis[1][:, None, :, None], (len(qh), B, B, B)),
+                      np.broadcast_to(per_axis[2][:, None, None, :], (len(qh), B, B, B))], axis=-1)
+    return nodes, t, steps
+
+
+def held_out_classes(args):
+    """The classifier's held-out classes and errors against the committed surface (numpy only)."""
     import classify_analysis as ca
-    import fit_moment_arm_surface as fit
     ranges, spans, pieces, _ = ca.read_surface(args.surface)
     lo, hi = np.array([r[0] for r in ranges]), np.array([r[1] for r in ranges])
-    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     held = ca.load_set(args.classes_cache, "heldout")
     if held is None:
         raise SystemExit("error: no held-out chunks in %s (run tools/classify_reference.py sample)" % args.classes_cache)
-    c = ca.classify(held, ranges, spans, pieces, centre, 1.0 / half)
+    return ranges, spans, ca.classify(held, ranges, spans, pieces, 0.5 * (lo + hi), 2.0 / (hi - lo))
+
+
+def cmd_refine(args):
+    _, spans, c = held_out_classes(args)
+    axes, L = load_lattice(args.lattice_cache)
+    need, _ = unserved_postures(axes, L, c["q"], c["cls"], spans, args.threshold * 1e-3)
+    os.makedirs(args.cache, exist_ok=True)
+    np.savez(os.path.join(args.cache, "need.npz"), need=need, threshold_mm=args.threshold)
+    sys.stderr.write("%d held-out postures where the lattice leaves a trustworthy entry to the surface\n" % need.sum())
+    for factor in (int(v) for v in args.factors.split(",")):
+        nodes = refined_blocks(axes, c["q"][need], factor)[0].reshape(-1, len(SHOULDER))
+        qs = np.hstack([nodes, np.tile(np.radians(LATTICE_REST_DEG), (len(nodes), 1))])
+        out = os.path.join(args.cache, "x%d" % factor)
+        os.makedirs(out, exist_ok=True)
+        tasks = [(os.path.join(out, "lengths_%04d.npz" % (i // LENGTHS_CHUNK)), qs[i:i + LENGTHS_CHUNK])
+                 for i in range(0, len(qs), LENGTHS_CHUNK)]
+        run_pool(args, _lengths_eval, tasks)
+    return 0
+
+
+def refinement_storage(L, muscles, threshold_m, factors):
+    """What refining every rough cell of the whole lattice would store: per muscle, the cells where no ENO stencil
+    is smooth (its cell's 27 stencils all above ``threshold_m``, every node present), the cells with a missing node,
+    and the refined nodes the rough cells' blocks add (each rough cell's refined nodes and 2 refined nodes around
+    it, the lattice's own nodes not counted): (rough, missing, cells, [added per factor])."""
+    from numpy.lib.stride_tricks import sliding_window_view as windows
+    shape = L.shape[:3]
+    cells = [n - 1 for n in shape]
+    out = {}
+    for m in muscles:
+        stencil_rough = None
+        for a in range(len(SHOULDER)):
+            third = np.nan_to_num(np.abs(np.diff(L[..., m], 3, axis=a)), nan=np.inf)
+            win = [STENCIL] * len(SHOULDER)
+            win[a] = 1
+            w = windows(third, win).max(axis=(-3, -2, -1))[tuple(slice(0, n - STENCIL + 1) for n in shape)]
+            stencil_rough = w if stencil_rough is None else np.maximum(stencil_rough, w)
+        best = np.full(cells, np.inf)
+        for combo in itertools.product(ENO_SHIFTS, repeat=len(SHOULDER)):
+            first = [np.clip(np.arange(cells[a]) - 1 + combo[a], 0, shape[a] - STENCIL) for a in range(len(SHOULDER))]
+            best = np.minimum(best, stencil_rough[np.ix_(*first)])
+        # a cell with a missing node (a wrap failure) serves no trustworthy entry of the lattice at any level:
+        # counted apart, not refined
+        rough = np.isfinite(best) & (best > threshold_m)
+        missing = int(np.isinf(best).sum())
+        added = []
+        for factor in factors:
+            # a refined node belongs to the rough cells' blocks if a rough cell lies within its reach on every axis
+            reach = np.zeros([n * factor + 1 for n in cells], dtype=bool)
+            for idx in np.argwhere(rough):
+                reach[tuple(slice(max(i * factor - 2, 0), (i + 1) * factor + 3) for i in idx)] = True
+            reach[::factor, ::factor, ::factor] = False
+            added.append(int(reach.sum()))
+        out[m] = (int(rough.sum()), missing, int(np.prod(cells)), added)
+    return out
+
+
+def refine_fit(refine_cache, lattice_cache, spans, cls, err, qh, Rh, threshold_m):
+    """The shoulder's joint group with the lattice refined around the postures it leaves to the surface: each
+    refinement (in ascending factor) serves the entries that the coarser ones left, where its smoothest stencil is
+    within the threshold; what refining the whole lattice's rough cells would store."""
+    axes, L = load_lattice(lattice_cache)
+    z = np.load(os.path.join(refine_cache, "need.npz"))
+    need, fitted = unserved_postures(axes, L, qh, cls, spans, threshold_m)
+    if not np.array_equal(need, z["need"]) or abs(float(z["threshold_mm"]) - threshold_m * 1e3) > 1e-12:
+        raise SystemExit("error: %s was refined for another lattice, classes or threshold (rerun refine)" % refine_cache)
+    muscles, crossing = lattice_muscles(spans)
+    held = muscles + crossing
+    idx = np.flatnonzero(need)
+    factors = sorted(int(os.path.basename(d)[1:]) for d in glob.glob(os.path.join(refine_cache, "x*")))
+    # per muscle and entry: the moment arm served (NaN: the surface's stands) and by which level
+    arms = {m: np.where((fitted[m][1] <= threshold_m)[:, None], fitted[m][0], np.nan) for m in held}
+    level = {m: np.where(fitted[m][1] <= threshold_m, 1, 0) for m in held}
+
+    def group(tag):
+        parts = {}
+        for m in held:
+            for a, k in enumerate(SHOULDER):
+                t = cls[:, k, m] == 0
+                e = np.where(np.isnan(arms[m][:, a]), err[:, k, m], arms[m][:, a] - Rh[:, k, m])[t]
+                for lv in np.unique(level[m][t]):
+                    parts.setdefault(int(lv), []).append(e[level[m][t] == lv])
+        parts = {lv: np.concatenate(v) for lv, v in parts.items()}
+        total = np.concatenate(list(parts.values()))
+        names = {0: "the surface", 1: "the lattice"}
+        names.update({i + 2: "refined x%d" % f for i, f in enumerate(factors)})
+        print("  %s: the shoulder's joint group (%d trustworthy entries) %.3f mm; " % (tag, total.size, rms_mm(total))
+              + ", ".join("%s %.2f %% at %.3f mm" % (names[lv], 100.0 * v.size / total.size, rms_mm(v))
+                          for lv, v in sorted(parts.items(), key=lambda kv: -kv[0])), flush=True)
+
+    print("refining the lattice around the %d held-out postures it leaves a trustworthy shoulder entry to the "
+          "surface (third difference above %g mm):" % (idx.size, threshold_m * 1e3))
+    group("the lattice alone")
+    for i, factor in enumerate(factors):
+        Lr = load_chunks(os.path.join(refine_cache, "x%d" % factor), "lengths", ("L",))["L"]
+        B = REFINE_BLOCK
+        if Lr.shape[0] != idx.size * B ** 3:
+            raise SystemExit("error: %s holds %d of its %d lengths (rerun refine)" % (
+                os.path.join(refine_cache, "x%d" % factor), Lr.shape[0], idx.size * B ** 3))
+        Lr = Lr.reshape((idx.size, B, B, B, cr.NM))
+        Lr = np.where(np.abs(Lr - np.nanmedian(L, axis=(0, 1, 2))) > LATTICE_BAD_M, np.nan, Lr)
+        _, t, steps = refined_blocks(axes, qh[idx], factor)
+        per_axis = eno_axes(t, (B, B, B), steps)
+        rows = np.arange(idx.size)[:, None, None, None]
+        for m in held:
+            a2, r2 = eno_arms(lambda n0, n1, n2: Lr[rows, n0, n1, n2, m], per_axis)
+            take = (level[m][idx] == 0) & (r2 <= threshold_m)
+            arms[m][idx[take]] = a2[take]
+            level[m][idx[take]] = i + 2
+        group("refined x%s (%s deg)" % (factor, "/".join("%.2f" % math.degrees(s) for s in steps)))
+    store = refinement_storage(L, held, threshold_m, factors)
+    total = [sum(v[3][j] for v in store.values()) for j in range(len(factors))]
+    print("  refining the whole lattice's rough cells: %d lattice nodes x %d muscles = %d lengths; per muscle, %% of "
+          "the cells rough (with a missing node): %s; refined lengths added, all muscles: %s" % (
+              int(np.prod(L.shape[:3])), len(held), int(np.prod(L.shape[:3])) * len(held),
+              ", ".join("%s %.2f (%.2f)" % (cr.MUSCLES[m], 100.0 * v[0] / v[2], 100.0 * v[1] / v[2])
+                        for m, v in store.items()),
+              ", ".join("x%d %d (every rough cell refined that far)" % (f, n) for f, n in zip(factors, total))))
+
+
+def cmd_analyse(args):
+    import fit_moment_arm_surface as fit
+    ranges, spans, c = held_out_classes(args)
     cls, err, qh, Rh = c["cls"], c["err"], c["q"], c["R"]
     disc = None
     if args.scan_cache:
@@ -470,6 +675,10 @@ def cmd_analyse(args):
     for cache in filter(None, (args.lattice_cache or "").split(",")):
         lattice_fit(cache, spans, cls, err, qh, Rh, [float(v) for v in args.lattice_thresholds.split(",")],
                     fd=c["fd"], disc=disc)
+    if args.refine_cache:
+        if not args.lattice_cache or "," in args.lattice_cache:
+            raise SystemExit("error: --refine-cache needs the one --lattice-cache it refines")
+        refine_fit(args.refine_cache, args.lattice_cache, spans, cls, err, qh, Rh, args.refine_threshold * 1e-3)
     if args.lengths_cache:
         lengths = load_chunks(args.lengths_cache, "lengths", ("L", "q"))
         for name in args.muscles.split(","):
@@ -504,6 +713,16 @@ if __name__ == "__main__":
             s.add_argument("--seed", type=int, default=20261225)
         if name == "lattice":
             s.add_argument("--step-deg", type=float, default=4.0)
+    r = sub.add_parser("refine")
+    r.add_argument("--osim", required=True)
+    r.add_argument("--scale-factors")
+    r.add_argument("--cache", required=True)
+    r.add_argument("--workers", type=int, default=2)
+    r.add_argument("--classes-cache", required=True, help="tools/classify_reference.py sample --cache")
+    r.add_argument("--surface", default="data/models/baker2025/moment_arm_surface.csv")
+    r.add_argument("--lattice-cache", required=True, help="this tool's lattice --cache")
+    r.add_argument("--threshold", type=float, default=1.0, help="mm of third difference")
+    r.add_argument("--factors", default="3,6", help="refinement factors (each divides the lattice's steps)")
     a = sub.add_parser("analyse")
     a.add_argument("--classes-cache", required=True, help="tools/classify_reference.py sample --cache")
     a.add_argument("--surface", default="data/models/baker2025/moment_arm_surface.csv")
@@ -513,10 +732,12 @@ if __name__ == "__main__":
     a.add_argument("--lengths-cache", help="this tool's lengths --cache (length-only fits)")
     a.add_argument("--lattice-cache", help="this tool's lattice --cache (one or more, comma-separated)")
     a.add_argument("--lattice-thresholds", default="0.3,1,3,1000", help="mm of third difference")
+    a.add_argument("--refine-cache", help="this tool's refine --cache (with the --lattice-cache it refines)")
+    a.add_argument("--refine-threshold", type=float, default=1.0, help="mm, as given to refine")
     a.add_argument("--muscles", default="SUPSP")
     a.add_argument("--counts", default="16000,64000,200000")
     a.add_argument("--grids", default="6,10")
     a.add_argument("--degree", type=int, default=4)
     args = ap.parse_args()
-    sys.exit({"scan": cmd_scan, "lengths": cmd_lengths, "lattice": cmd_lattice,
+    sys.exit({"scan": cmd_scan, "lengths": cmd_lengths, "lattice": cmd_lattice, "refine": cmd_refine,
               "analyse": cmd_analyse}[args.cmd](args))

@@ -229,12 +229,8 @@ def load_chunks(cache, prefix, keys):
 def jump_distance(scan, spans, cls, err):
     """Held-out RMS over trustworthy shoulder entries by distance to the nearest length jump along the shoulder's
     axes."""
-    lines = scan["lines"]
-    n = lines.shape[0]
-    second = np.abs(lines[:, :, 2:, :] - 2 * lines[:, :, 1:-1, :] + lines[:, :, :-2, :])
-    jump = np.nan_to_num(second, nan=0.0) > JUMP_M
-    centre = np.abs(np.array(SCAN_OFFSETS[1:-1], dtype=float))
-    dist = np.where(jump, centre[None, None, :, None], np.inf).min(axis=2).min(axis=1)   # n x muscles
+    dist = length_jump_distance(scan)
+    n = dist.shape[0]
     E, D = [], []
     for m in range(cr.NM):
         for k in spans[m]:
@@ -252,6 +248,16 @@ def jump_distance(scan, spans, cls, err):
     big = np.abs(E) > 2e-3
     print("  of the %d entries with error > 2 mm, %.1f %% lie within 15 deg of a jump" % (
         big.sum(), 100 * np.mean(np.isfinite(D[big]))))
+
+
+def length_jump_distance(scan):
+    """Per scanned posture and muscle, the distance (deg) along the shoulder's axes to the nearest length jump (the
+    classifier's rule: a second difference of L at 1 deg above 1 mm); inf where none lies within the scan."""
+    lines = scan["lines"]
+    second = np.abs(lines[:, :, 2:, :] - 2 * lines[:, :, 1:-1, :] + lines[:, :, :-2, :])
+    jump = np.nan_to_num(second, nan=0.0) > JUMP_M
+    centre = np.abs(np.array(SCAN_OFFSETS[1:-1], dtype=float))
+    return np.where(jump, centre[None, None, :, None], np.inf).min(axis=2).min(axis=1)
 
 
 def discontinuity_distance(scan):
@@ -597,7 +603,7 @@ def refinement_storage(L, muscles, threshold_m, factors):
     return out
 
 
-def refine_fit(refine_cache, lattice_cache, spans, cls, err, qh, Rh, threshold_m):
+def refine_fit(refine_cache, lattice_cache, spans, cls, err, qh, Rh, threshold_m, scan=None):
     """The shoulder's joint group with the lattice refined around the postures it leaves to the surface: each
     refinement (in ascending factor) serves the entries that the coarser ones left, where its smoothest stencil is
     within the threshold; what refining the whole lattice's rough cells would store."""
@@ -632,6 +638,22 @@ def refine_fit(refine_cache, lattice_cache, spans, cls, err, qh, Rh, threshold_m
 
     print("refining the lattice around the %d held-out postures it leaves a trustworthy shoulder entry to the "
           "surface (third difference above %g mm):" % (idx.size, threshold_m * 1e3))
+    if scan is not None:
+        # what lies next to the entries the lattice leaves: a length jump (along any shoulder axis; the classes
+        # exclude one only along the entry's own coordinate) or a kink, nearer than any jump (a jump's own third
+        # differences reach half a degree nearer than its second ones: a kink is nearer by a degree or more)
+        jump, disc = length_jump_distance(scan), discontinuity_distance(scan)
+        n = jump.shape[0]
+        dj, dd = [], []
+        for m in held:
+            for k in SHOULDER:
+                t = (cls[:n, k, m] == 0) & (fitted[m][1][:n] > threshold_m)
+                dj.append(jump[t, m]), dd.append(disc[t, m])
+        dj, dd = np.concatenate(dj), np.concatenate(dd)
+        print("  of the %d entries it leaves (scanned postures), %d have a length jump within 3 deg and %d within 6 "
+              "deg along a shoulder axis, %d a kink nearer than any jump, %d no discontinuity within 15 deg" % (
+                  dj.size, int((dj <= 3).sum()), int((dj <= 6).sum()), int((dd <= dj - 1.0).sum()),
+                  int(np.isinf(dd).sum())))
     group("the lattice alone")
     for i, factor in enumerate(factors):
         Lr = load_chunks(os.path.join(refine_cache, "x%d" % factor), "lengths", ("L",))["L"]
@@ -664,7 +686,7 @@ def cmd_analyse(args):
     import fit_moment_arm_surface as fit
     ranges, spans, c = held_out_classes(args)
     cls, err, qh, Rh = c["cls"], c["err"], c["q"], c["R"]
-    disc = None
+    disc, scan = None, None
     if args.scan_cache:
         scan = load_chunks(args.scan_cache, "heldout", ("lines", "q"))
         jump_distance(scan, spans, cls, err)
@@ -678,7 +700,8 @@ def cmd_analyse(args):
     if args.refine_cache:
         if not args.lattice_cache or "," in args.lattice_cache:
             raise SystemExit("error: --refine-cache needs the one --lattice-cache it refines")
-        refine_fit(args.refine_cache, args.lattice_cache, spans, cls, err, qh, Rh, args.refine_threshold * 1e-3)
+        refine_fit(args.refine_cache, args.lattice_cache, spans, cls, err, qh, Rh, args.refine_threshold * 1e-3,
+                   scan=scan)
     if args.lengths_cache:
         lengths = load_chunks(args.lengths_cache, "lengths", ("L", "q"))
         for name in args.muscles.split(","):

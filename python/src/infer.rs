@@ -6,11 +6,13 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tremorplan::error::Error;
+use tremorplan::inference::band::{BandCut, spectra_band_low};
 use tremorplan::inference::posture::{PostureChoice, operating_posture, posture_mismatches};
 use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
 use tremorplan::inference::warnings::{POSTURE_TOLERANCE_RAD, implausible_drive, posture_far};
 use tremorplan::inference::{InferenceSettings, Observation, Prior, infer as run_infer};
-use tremorplan::recording::spectrum::{Band, Resolution, TremorOutcome, analyze};
+use tremorplan::model::Posture;
+use tremorplan::recording::spectrum::{Band, Resolution, TremorOutcome, TremorSpectrum, analyze};
 
 use crate::model::PyModel;
 use crate::recording::{Read, angle_unit, from_dict, read, unit_check};
@@ -109,12 +111,25 @@ fn infer_sensor_file(
     let report = serde_json::to_string(&run.report).map_err(|e| to_py(Error::render("sensor", e)))?;
     let csv = tremorplan::inference::drive_file::drive_csv(&run.inference);
     let sources = paths.iter().map(|p| p.display().to_string()).collect();
-    Ok((json, warnings, sources, csv, Some(report)))
+    let band_cut = band_cut_json(run.report.band_cut.as_ref()).map_err(to_py)?;
+    Ok((json, warnings, sources, csv, Some(report), band_cut))
+}
+
+/// fit.json's `band_cut`, as JSON.
+fn band_cut_json(cut: Option<&BandCut>) -> tremorplan::Result<Option<String>> {
+    cut.map(|c| serde_json::to_string(c).map_err(|e| Error::render("band_cut", e)))
+        .transpose()
 }
 
 /// What `_infer` returns: fit.json's `inference` as JSON, the warnings, the recordings' sources, drive.csv's
-/// text and, for a sensor recording, fit.json's `sensor` as JSON.
-type Inferred = (String, Vec<String>, Vec<String>, String, Option<String>);
+/// text, for a sensor recording fit.json's `sensor` as JSON, and fit.json's `band_cut` as JSON.
+type Inferred = (String, Vec<String>, Vec<String>, String, Option<String>, Option<String>);
+
+/// A recording read: a summary's observation, or an angle recording's spectrum at its operating posture.
+enum Pending {
+    Summary(Observation),
+    Spectrum(TremorSpectrum, Posture),
+}
 
 /// Infers the drive; see `tremorplan.infer`. Returns the inference as JSON (the `inference` object of the
 /// CLI's fit.json), the run's warnings, the recordings' sources, drive.csv's text and (a wearable-sensor
@@ -212,7 +227,7 @@ pub fn infer(
     let unit = angle_unit(units)?;
     let check = unit_check(trust_units);
     let outcome = py.detach(move || -> tremorplan::Result<Result<_, String>> {
-        let mut observations = Vec::new();
+        let mut pending = Vec::new();
         let mut warnings = Vec::new();
         let mut sources = Vec::new();
         for (input, posture) in inputs.into_iter().zip(&chosen) {
@@ -233,7 +248,7 @@ pub fn infer(
                         ));
                     };
                     match Observation::from_summary(&summary, m.postures[*i].clone()) {
-                        Ok(o) => observations.push(o),
+                        Ok(o) => pending.push(Pending::Summary(o)),
                         Err(Error::Invalid { message, .. }) if message.contains("no tremor") => {
                             return Ok(Err(format!("{}: {message}", summary.source)));
                         }
@@ -257,7 +272,36 @@ pub fn infer(
                         let far = posture_mismatches(&recording, given, POSTURE_TOLERANCE_RAD);
                         warnings.extend(posture_far(recording.source(), &given.label(), &far));
                     }
-                    observations.push(Observation::from_spectrum(&spectrum, operating)?);
+                    pending.push(Pending::Spectrum(spectrum, operating));
+                }
+            }
+        }
+        // With the default band, its lower edge moves below a peak near it, as the CLI's does.
+        let spectra: Vec<&TremorSpectrum> = pending
+            .iter()
+            .filter_map(|p| match p {
+                Pending::Spectrum(s, _) => Some(s),
+                Pending::Summary(_) => None,
+            })
+            .collect();
+        let first_band = settings.spectral.band;
+        let lowered = band
+            .is_none()
+            .then(|| spectra_band_low(&spectra, &settings.spectral))
+            .flatten();
+        let mut settings = settings;
+        if let Some((low, _)) = lowered {
+            settings = settings.with_band(Band::new(low, first_band.high_hz())?);
+        }
+        let mut observations = Vec::new();
+        for p in pending {
+            match p {
+                Pending::Summary(o) => observations.push(o),
+                Pending::Spectrum(s, operating) => {
+                    let (o, edge) =
+                        Observation::from_spectrum_in_band(&s, settings.spectral.band, &settings.spectral, operating)?;
+                    warnings.extend(edge);
+                    observations.push(o);
                 }
             }
         }
@@ -265,7 +309,8 @@ pub fn infer(
         warnings.extend(implausible_drive(&inference));
         let json = serde_json::to_string(&inference).map_err(|e| Error::render("inference", e))?;
         let csv = tremorplan::inference::drive_file::drive_csv(&inference);
-        Ok(Ok((json, warnings, sources, csv, None)))
+        let cut = lowered.map(|(low, peak)| BandCut::lower_edge(first_band, low, peak, inference.reduced_chi2));
+        Ok(Ok((json, warnings, sources, csv, None, band_cut_json(cut.as_ref())?)))
     });
     match outcome.map_err(to_py)? {
         Ok(done) => Ok(done),

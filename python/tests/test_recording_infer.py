@@ -291,3 +291,24 @@ def test_a_watch_recordings_tremor_windows_equal_the_cli(cli, watch, tmp_path):
     assert_close_json(fit.to_dict(), fit_json["inference"])
     assert_close_json(fit.sensor, fit_json["sensor"], "sensor")
     assert fit.sensor["windows"] == "tremor"
+
+
+def test_a_tremor_below_the_default_band_moves_its_lower_edge_as_on_the_cli(cli, tmp_path):
+    # A SYNTHETIC slow tremor (FCR 0.1, ECRL 0.05 MVC at 3.6 Hz) in joint angles: the default band's lower edge
+    # moves below the peak, on the CLI and here alike, and the planted amplitudes lie within their intervals.
+    csv = tmp_path / "slow.csv"
+    cli("simulate", "--muscles", "FCR=0.1,ECRL=0.05", "--posture", 4, "--peak-hz", 3.6, "-o", csv)
+    out = tmp_path / "infer"
+    cli("infer", csv, "--posture", 4, "--out", out)
+    fit_json = json.loads((out / "fit.json").read_text())
+    fit = tp.infer(csv, postures=4)
+    assert fit.band_cut is not None and fit.band_cut["fitted_hz"][0] < 4.0, fit.band_cut
+    assert_close_json(fit.band_cut, fit_json["band_cut"], "band_cut")
+    assert_close_json(fit.to_dict(), fit_json["inference"], "inference")
+    for name, planted in (("FCR", 0.1), ("ECRL", 0.05)):
+        j = fit.muscles.index(name)
+        assert fit.amplitude_min_mvc[j] <= planted <= fit.amplitude_max_mvc[j], (name, planted)
+    # a band given from 4 Hz: fitted as it is, with the warning
+    with pytest.warns(UserWarning, match="lower edge"):
+        given = tp.infer(csv, postures=4, band=(4, 12))
+    assert given.band_cut is None

@@ -433,7 +433,9 @@ class Inference:
     (or ``None``). ``groups`` and ``antagonists`` are lists of dicts, ``recordings`` each recording's fit (as
     fit.json). ``to_pandas()`` is drive.csv; ``to_json()`` is fit.json's ``inference`` object. ``sensor`` is
     fit.json's ``sensor`` object for a wearable-sensor recording (placement, mounting, samples used, what the
-    sensor can and cannot identify), ``None`` for joint angles.
+    sensor can and cannot identify), ``None`` for joint angles. ``band_cut`` is fit.json's ``band_cut``: set when
+    the default band was changed for the tremor measured (its lower edge below a peak near it; for a sensor also
+    its top below the accelerometer's second harmonic), ``None`` when the band fitted is the one asked for.
     """
 
     muscles: Tuple[str, ...]
@@ -456,6 +458,7 @@ class Inference:
     _json: str
     _drive_csv: str = ""
     sensor: Optional[Dict[str, Any]] = None
+    band_cut: Optional[Dict[str, Any]] = None
 
     def to_json(self) -> str:
         """The whole inference as JSON (fit.json's ``inference``), numbers exact."""
@@ -548,8 +551,10 @@ def infer(
     ``acc_units`` (g, m/s2) of a CSV whose header does not state them. :attr:`Inference.sensor` is then
     fit.json's ``sensor``. These options without ``sensor`` are an error, as on the command line. With the
     default band and an accelerometer, the band ends below twice the measured peak, where the accelerometer
-    records the tremor's second harmonic, and ``Inference.sensor["band_cut"]`` says so (``None`` otherwise); a
-    ``band`` given is fitted as it is, with a warning where the harmonic stands out.
+    records the tremor's second harmonic. With the default band (sensor or joint angles) its lower edge moves
+    below a tremor peaking within 1 Hz of 4 Hz or below it (to 2 Hz at most), so that the fit holds the whole
+    tremor; ``Inference.band_cut`` says what changed (``None`` otherwise). A ``band`` given is fitted as it is,
+    with a warning where the harmonic stands out or the peak lies at its edge.
 
     >>> import tremorplan as tp
     >>> fit = tp.infer("watch.csv", sensor="watch", postures=4, band=(4, 10))  # doctest: +SKIP
@@ -573,7 +578,7 @@ def infer(
         "acc_units": acc_units,
     }
     band_hz = None if band is None else (float(band[0]), float(band[1]))
-    text, notes, sources, drive_csv, sensor_json = _native._infer(
+    text, notes, sources, drive_csv, sensor_json, band_cut_json = _native._infer(
         _model(model), items, postures, band_hz, resolution_hz, units, trust_units, prior, confidence, sensor_options
     )
     for w in notes:
@@ -601,6 +606,7 @@ def infer(
         _json=text,
         _drive_csv=drive_csv,
         sensor=None if sensor_json is None else json.loads(sensor_json),
+        band_cut=None if band_cut_json is None else json.loads(band_cut_json),
     )
 
 

@@ -7,15 +7,17 @@ use clap::Args;
 use super::args::{ModelArg, parse_postures};
 use super::{Console, Outcome};
 use crate::error::{Error, Result};
+use crate::inference::band::BandCut;
+use crate::inference::band::spectra_band_low;
 use crate::inference::posture::{PostureChoice, operating_posture_at, posture_mismatches_at};
 use crate::inference::warnings::{POSTURE_TOLERANCE_RAD, implausible_drive, posture_far};
 use crate::inference::{InferenceSettings, Observation, Prior, drive_file, infer};
-use crate::model::Model;
+use crate::model::{Model, Posture};
 use crate::output::OutputDir;
 use crate::progress::Progress;
 use crate::recording::AngleUnit;
 use crate::recording::read::{SUMMARY_HEADER, read_summary};
-use crate::recording::spectrum::{Band, Resolution, TremorOutcome};
+use crate::recording::spectrum::{Band, Resolution, TremorOutcome, TremorSpectrum};
 use crate::recording::stream::{DEFAULT_MAX_DURATION_S, StreamSettings, analyze_file};
 use crate::recording::units::UnitCheck;
 use crate::report::inference::{InferenceContext, write_inference};
@@ -33,9 +35,11 @@ pub struct InferArgs {
     /// (comma-separated). Default: each recording's mean joint angles (all seven DOF needed).
     #[arg(long, value_name = "NAME|N")]
     posture: Option<String>,
-    /// The band fitted (Hz), START:STOP; default 4:12. With --sensor, an accelerometer and the default band,
+    /// The band fitted (Hz), START:STOP; default 4:12. With the default band its lower edge moves 1 Hz below a
+    /// tremor peaking within 1 Hz of 4 Hz or below it (to 2 Hz at most), and with --sensor and an accelerometer
     /// the band ends 1.5 Hz below twice the measured peak, where an accelerometer records the tremor's second
-    /// harmonic (fit.md says so); a band given is fitted as it is, with a warning where the harmonic stands out.
+    /// harmonic (fit.md says so); a band given is fitted as it is, with a warning where the harmonic stands out
+    /// or the peak lies at its edge.
     #[arg(long, value_name = "START:STOP")]
     band: Option<String>,
     /// Frequency resolution of the Welch spectra (Hz).
@@ -213,11 +217,16 @@ fn is_summary(path: &Path) -> Result<bool> {
     }
 }
 
-/// One recording's observation with its warnings, or the message that it shows no tremor.
-type Observed = std::result::Result<(Observation, Vec<String>), String>;
+/// What one recording gave: a summary's observation, or an angle file's spectrum (in the settings' band) with its
+/// operating posture and warnings, or the message that it shows no tremor.
+enum Observed {
+    Summary(Observation),
+    Spectrum(TremorSpectrum, Posture, Vec<String>),
+    NoTremor(String),
+}
 
-/// One recording's observation (and the warning that its mean posture is far from the one given), or the
-/// message that it shows no tremor.
+/// One recording's observation or spectrum (and the warning that its mean posture is far from the one given),
+/// or the message that it shows no tremor.
 fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn Progress) -> Result<Observed> {
     if is_summary(path)? {
         let summary = read_summary(path)?;
@@ -231,9 +240,9 @@ fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn 
             ));
         };
         return match Observation::from_summary(&summary, c.model.postures[i].clone()) {
-            Ok(o) => Ok(Ok((o, Vec::new()))),
+            Ok(o) => Ok(Observed::Summary(o)),
             Err(Error::Invalid { message, .. }) if message.contains("no tremor") => {
-                Ok(Err(format!("{}: {message}", path.display())))
+                Ok(Observed::NoTremor(format!("{}: {message}", path.display())))
             }
             Err(e) => Err(e),
         };
@@ -246,7 +255,7 @@ fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn 
     let analysis = analyze_file(path, &stream, &c.settings.spectral, progress)?;
     let spectrum = match analysis.outcome {
         TremorOutcome::Tremor(s) => s,
-        TremorOutcome::NoTremor(none) => return Ok(Err(none.to_string())),
+        TremorOutcome::NoTremor(none) => return Ok(Observed::NoTremor(none.to_string())),
     };
     let choice = match posture {
         Some(i) => PostureChoice::Tabulated(i),
@@ -262,7 +271,7 @@ fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn 
         }
         None => Vec::new(),
     };
-    Ok(Ok((Observation::from_spectrum(&spectrum, operating)?, warnings)))
+    Ok(Observed::Spectrum(spectrum, operating, warnings))
 }
 
 pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
@@ -300,6 +309,7 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
         sensor_inference = Some(inference);
         sensor_report = Some(report);
     }
+    let mut observed = Vec::new();
     for (path, posture) in args
         .recordings
         .iter()
@@ -307,22 +317,52 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
         .filter(|_| args.sensor.is_none())
     {
         let bar = console.progress();
-        let observed = observe(&c, path, *posture, &bar);
-        match observed? {
-            Ok((o, w)) => {
-                observations.push(o);
-                warnings.extend(w);
-            }
-            Err(no_tremor) => {
+        match observe(&c, path, *posture, &bar)? {
+            Observed::NoTremor(no_tremor) => {
                 console.note(&format!("{no_tremor}; no drive inferred, nothing written"));
                 return Ok(Outcome::CheckFailed);
             }
+            o => observed.push(o),
+        }
+    }
+    // With the default band, its lower edge moves below a peak near it (one band for every recording); the
+    // spectra hold every bin, so nothing is read again.
+    let spectra: Vec<&TremorSpectrum> = observed
+        .iter()
+        .filter_map(|o| match o {
+            Observed::Spectrum(s, ..) => Some(s),
+            _ => None,
+        })
+        .collect();
+    let lowered = match args.band {
+        None => spectra_band_low(&spectra, &c.settings.spectral),
+        Some(_) => None,
+    };
+    let first_band = c.settings.spectral.band;
+    if let Some((low, _)) = lowered {
+        c.settings = c.settings.with_band(Band::new(low, first_band.high_hz())?);
+    }
+    for o in observed {
+        match o {
+            Observed::Summary(o) => observations.push(o),
+            Observed::Spectrum(s, operating, w) => {
+                let (o, edge) =
+                    Observation::from_spectrum_in_band(&s, c.settings.spectral.band, &c.settings.spectral, operating)?;
+                warnings.extend(w);
+                warnings.extend(edge);
+                observations.push(o);
+            }
+            Observed::NoTremor(_) => unreachable!("returned above"),
         }
     }
     let inference = match sensor_inference {
         Some(i) => i,
         None => infer(&c.model, &observations, &c.settings)?,
     };
+    let joint_cut = lowered.map(|(low, peak_hz)| BandCut::lower_edge(first_band, low, peak_hz, inference.reduced_chi2));
+    if let Some(cut) = &joint_cut {
+        console.note(&cut.describe());
+    }
     warnings.extend(implausible_drive(&inference));
     for w in &warnings {
         console.note(&format!("WARNING: {w}"));
@@ -351,6 +391,10 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
         settings: &c.settings,
         warnings,
         sensor: sensor_report.as_ref(),
+        band_cut: sensor_report
+            .as_ref()
+            .and_then(|r| r.band_cut.as_ref())
+            .or(joint_cut.as_ref()),
     };
     folder.write("drive.csv", drive_file::drive_csv(&inference).as_bytes())?;
     let mut provenance = crate::provenance::Provenance::new(&command);

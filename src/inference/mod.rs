@@ -82,6 +82,7 @@
 //! # Ok::<(), tremorplan::Error>(())
 //! ```
 
+pub mod band;
 mod design;
 pub mod drive_file;
 mod fit;

@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::dof::Dof;
 use crate::error::{Error, Location, Result};
 use crate::model::Posture;
-use crate::recording::spectrum::TremorSpectrum;
+use crate::recording::spectrum::{Band, SpectralSettings, TremorOutcome, TremorSpectrum};
 use crate::recording::{Quantity, TremorSummary};
 
 /// The overlap correlation of the periodic Hann window at 50 % overlap (Welch 1967; Harris 1978, table 1):
@@ -142,6 +142,56 @@ pub struct Observation {
 }
 
 impl Observation {
+    /// [`Observation::from_spectrum`] over `band` (an angle recording analysed in another band, e.g. the
+    /// default band whose lower edge moved below the tremor's peak: [`super::band::spectra_band_low`]; the
+    /// spectrum holds every bin, so nothing is read again), with the warning where the tremor's peak lies at the
+    /// band's edge ([`super::band::peak_at_band_edge`]). Should `band` show no tremor, the spectrum's own band
+    /// stands.
+    ///
+    /// ```
+    /// # use tremorplan::recording::{Channel, Quantity, Recording, Unit, spectrum::*};
+    /// # use tremorplan::Dof;
+    /// # use tremorplan::inference::Observation;
+    /// let t: Vec<f64> = (0..6000).map(|n| n as f64 / 100.0).collect();
+    /// let wfe = t.iter().map(|t| 0.02 * (2.0 * std::f64::consts::PI * 3.75 * t).sin()).collect();
+    /// let rec = Recording::new("w.csv", t, vec![Channel { quantity: Quantity::Dof(Dof::Wfe), unit: Unit::Radian, samples: wfe }])?;
+    /// let settings = SpectralSettings::default(); // 4-12 Hz
+    /// let TremorOutcome::Tremor(s) = analyze(&rec, &settings)? else { panic!() };
+    /// let posture = tremorplan::Model::embedded_default()?.postures[0].clone();
+    /// let (o, warning) = Observation::from_spectrum_in_band(&s, s.band, &settings, posture.clone())?;
+    /// assert!(warning.unwrap().contains("lower edge (4 Hz)"));
+    /// let (o, warning) = Observation::from_spectrum_in_band(&s, Band::new(2.0, 12.0)?, &settings, posture)?;
+    /// assert_eq!((o.frequencies_hz[0], warning), (2.0, None));
+    /// assert!((o.peak_hz - 3.75).abs() < 0.05);
+    /// # Ok::<(), tremorplan::Error>(())
+    /// ```
+    pub fn from_spectrum_in_band(
+        spectrum: &TremorSpectrum,
+        band: Band,
+        settings: &SpectralSettings,
+        posture: Posture,
+    ) -> Result<(Observation, Option<String>)> {
+        let narrowed;
+        let spectrum = if band == spectrum.band {
+            spectrum
+        } else {
+            match spectrum.within(band, settings)? {
+                TremorOutcome::Tremor(t) => {
+                    narrowed = t;
+                    &narrowed
+                }
+                TremorOutcome::NoTremor(_) => spectrum,
+            }
+        };
+        let warning = super::band::peak_at_band_edge(
+            spectrum.csd.source(),
+            spectrum.band,
+            spectrum.peak_hz().unwrap_or(f64::NAN),
+            spectrum.csd.resolution_hz(),
+        );
+        Ok((Observation::from_spectrum(spectrum, posture)?, warning))
+    }
+
     /// The observation of an analysed recording in DH joint angles (channels [`Quantity::Dof`]) at `posture`:
     /// every bin of the analysis band.
     ///
@@ -180,11 +230,7 @@ impl Observation {
         let rho2 = HANN_OVERLAP_CORRELATION * HANN_OVERLAP_CORRELATION;
         let effective_segments = k / (1.0 + 2.0 * rho2 * (k - 1.0) / k);
         let peak_hz = spectrum
-            .channels
-            .iter()
-            .filter(|c| c.peak.is_some())
-            .max_by(|a, b| a.band_power_rad2.total_cmp(&b.band_power_rad2))
-            .and_then(|c| c.peak.map(|p| p.hz))
+            .peak_hz()
             .unwrap_or(0.5 * (spectrum.band.low_hz() + spectrum.band.high_hz()));
         Ok(Observation {
             source: csd.source().to_string(),

@@ -22,6 +22,7 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
+pub use super::band::BandCut;
 use super::fit::{fit_chi2, infer_with_sets};
 use super::observation::{ChannelMap, EstimateNoise, Observation, SensorChannels};
 use super::sensor::{Identifiability, SensorModel, SensorSite, gravity_mounting, identifiability};
@@ -131,52 +132,11 @@ pub struct SensorReport {
     pub identifiability: Identifiability,
     /// The same in sentences.
     pub statements: Vec<String>,
-    /// Set when the default band was cut below the accelerometer's second harmonic
+    /// Set when the default band was changed: its lower edge moved below a peak near it, or its top cut below the
+    /// accelerometer's second harmonic
     /// ([`crate::inference::sensor_run::infer_sensor_with_band_rule`]); `None` when the band fitted is the one
     /// asked for.
     pub band_cut: Option<BandCut>,
-}
-
-/// The default band cut below the tremor's second harmonic in the accelerometer: the band asked for, the band
-/// fitted, and why.
-#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
-pub struct BandCut {
-    /// The band asked for (Hz): low, high.
-    pub first_hz: [f64; 2],
-    /// The band fitted (Hz): low, high.
-    pub fitted_hz: [f64; 2],
-    /// The measured peak frequency (Hz): the largest bin of the gyroscope channel with the most band power.
-    pub peak_hz: f64,
-    /// The accelerometer's power within 0.5 Hz of twice the peak over its median in the band asked for
-    /// ([`crate::inference::warnings::harmonic_excess`]); `None` when twice the peak lies outside it.
-    pub harmonic_excess: Option<f64>,
-    /// The reduced χ² of the fit (the inference's).
-    pub fitted_reduced_chi2: f64,
-}
-
-impl BandCut {
-    /// One sentence for a reader: what was cut and why, and how to fit the whole band.
-    pub fn describe(&self) -> String {
-        let excess = match self.harmonic_excess {
-            Some(x) => format!(
-                "; here its power is {x:.1} × the median over {}–{} Hz",
-                self.first_hz[0], self.first_hz[1]
-            ),
-            None => String::new(),
-        };
-        format!(
-            "an accelerometer records a tremor's second harmonic at twice its peak (2 × {:.2} Hz = {:.1} Hz{excess}), \
-             which the linear model cannot explain: the band ends below it, {}–{} Hz (reduced χ² {:.2}); --band {}:{} \
-             fits the whole band",
-            self.peak_hz,
-            2.0 * self.peak_hz,
-            self.fitted_hz[0],
-            self.fitted_hz[1],
-            self.fitted_reduced_chi2,
-            self.first_hz[0],
-            self.first_hz[1]
-        )
-    }
 }
 
 impl SensorReport {

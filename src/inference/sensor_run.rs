@@ -256,10 +256,16 @@ pub fn infer_sensor_recording(
         mounting,
     };
     let mut source = open_imu(path, units)?;
+    // With the default band, the spectra reach down to where its lower edge may move (the band rule below).
+    let spectra_band = if request.band_auto {
+        search_band(settings.spectral.band)?
+    } else {
+        settings.spectral.band
+    };
     let spectrum = sensor_spectrum(
         source.as_mut(),
         &tremor_settings.resample,
-        settings.spectral.band,
+        spectra_band,
         request.resolution_hz,
         selection,
     )?;
@@ -304,15 +310,36 @@ pub fn infer_sensor_recording(
     })
 }
 
+/// The band a default band's spectra are computed over: from [`super::band::BAND_FLOOR_HZ`] (or the band's
+/// own lower edge, if lower) to its top, so that the band rule can move its lower edge
+/// ([`infer_sensor_with_band_rule`]).
+///
+/// ```
+/// use tremorplan::inference::sensor_run::search_band;
+/// use tremorplan::recording::spectrum::Band;
+/// assert_eq!(search_band(Band::new(4.0, 12.0)?)?, Band::new(2.0, 12.0)?);
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
+pub fn search_band(band: Band) -> Result<Band> {
+    Band::new(super::band::BAND_FLOOR_HZ.min(band.low_hz()), band.high_hz())
+}
+
 /// [`infer_sensor`] with [`infer_sensor_recording`]'s band rule, for a caller that makes the spectra itself
-/// (`first`: the sensor's spectra in the settings' band; the sensor study's synthetic recordings). With
-/// `band_auto` and an accelerometer, the band ends below twice the measured peak
-/// ([`super::warnings::band_top_below_harmonic`]), where an accelerometer always records the tremor's second
-/// harmonic (the centripetal acceleration and gravity's tilt are second order in the motion), and
-/// [`SensorReport::band_cut`] says so and `note` is told: the rule the sensor study validated. Without
-/// `band_auto`, without an accelerometer, or should the cut band not fit, the settings' band is fitted, with
-/// the warning where the harmonic stands out ([`super::warnings::accelerometer_harmonic`]). `source` names the
-/// recording in the note and the warnings. The [`SensorRun`]'s warnings are the band's only.
+/// (`first`: the sensor's spectra over the settings' band or wider; the sensor study's synthetic recordings).
+/// With `band_auto` the settings' band is the default's, and it changes where the tremor needs it:
+/// - its lower edge moves below a peak within [`super::band::PEAK_MARGIN_HZ`] of it
+///   ([`super::band::band_low_below_peak`]), as far as `first` reaches (to
+///   [`super::band::BAND_FLOOR_HZ`] when it starts there, as [`infer_sensor_recording`]'s does): without it
+///   the fit explains only the tremor's upper flank and every amplitude counts only the power within the band;
+/// - with an accelerometer, its top ends below twice the measured peak
+///   ([`super::warnings::band_top_below_harmonic`]), where an accelerometer always records the tremor's second
+///   harmonic (the centripetal acceleration and gravity's tilt are second order in the motion).
+///
+/// [`SensorReport::band_cut`] says what changed and `note` is told. Without `band_auto`, or should the changed
+/// band not fit, the settings' band is fitted, with the warnings where the harmonic stands out
+/// ([`super::warnings::accelerometer_harmonic`]) or the peak lies at the band's edge
+/// ([`super::band::peak_at_band_edge`]). `source` names the recording in the note and the warnings. The
+/// [`SensorRun`]'s warnings are the band's only.
 #[allow(clippy::too_many_arguments)]
 pub fn infer_sensor_with_band_rule(
     model: &Model,
@@ -327,29 +354,49 @@ pub fn infer_sensor_with_band_rule(
 ) -> Result<SensorRun> {
     let whole = settings.spectral.band;
     let accelerometer = first.channels == 6;
-    let peak_hz = first.peak_hz();
-    let mut warnings = Vec::new();
+    let lowest = first.frequencies_hz.first().copied().unwrap_or(whole.low_hz());
+    let low = if band_auto {
+        super::band::band_low_below_peak(whole, |b| {
+            let b = Band::new(b.low_hz().max(lowest), b.high_hz()).ok()?;
+            let peak = first.within(b).peak_hz();
+            peak.is_finite().then_some(peak)
+        })
+        .map(|low| low.max(lowest))
+        .filter(|&low| low < whole.low_hz())
+    } else {
+        None
+    };
+    let lowered = Band::new(low.unwrap_or(whole.low_hz()), whole.high_hz())?;
+    let peak_hz = first.within(lowered).peak_hz();
     let cut_top =
         super::warnings::band_top_below_harmonic(peak_hz, whole.high_hz()).filter(|_| band_auto && accelerometer);
-    if let Some(high) = cut_top {
-        let band = Band::new(whole.low_hz(), high)?;
+    let mut warnings = Vec::new();
+    if low.is_some() || cut_top.is_some() {
+        let band = Band::new(lowered.low_hz(), cut_top.unwrap_or(whole.high_hz()))?;
         let cut_settings = settings.with_band(band);
-        // the cut band's bins of the same spectra: the recording is not read again
+        // the changed band's bins of the same spectra: the recording is not read again
         match infer_sensor(model, &first.within(band), setup, posture, &cut_settings, windows) {
             Ok((inference, mut report)) => {
-                let acc: Vec<f64> = first
+                let in_whole = first.within(whole);
+                let acc: Vec<f64> = in_whole
                     .measured
                     .iter()
-                    .map(|m| (3..first.channels).map(|c| m[(c, c)].re).sum())
+                    .map(|m| (3..in_whole.channels).map(|c| m[(c, c)].re).sum())
                     .collect();
                 let cut = BandCut {
                     first_hz: [whole.low_hz(), whole.high_hz()],
                     fitted_hz: [band.low_hz(), band.high_hz()],
                     peak_hz,
-                    harmonic_excess: super::warnings::harmonic_excess(&first.frequencies_hz, &acc, peak_hz),
+                    harmonic_excess: super::warnings::harmonic_excess(&in_whole.frequencies_hz, &acc, peak_hz),
                     fitted_reduced_chi2: inference.reduced_chi2,
                 };
                 note(&format!("{source}: {}", cut.describe()));
+                warnings.extend(super::band::peak_at_band_edge(
+                    source,
+                    band,
+                    peak_hz,
+                    first.resolution_hz,
+                ));
                 report.band_cut = Some(cut);
                 return Ok(SensorRun {
                     inference,
@@ -358,17 +405,25 @@ pub fn infer_sensor_with_band_rule(
                     warnings,
                 });
             }
-            // Should the cut band not fit, the whole band's fit stands, with the warnings.
+            // Should the changed band not fit, the settings' band's fit stands, with the warnings.
             Err(e) => warnings.push(format!(
-                "{source}: fitting in {band}, below the tremor's second harmonic, failed ({e}): the whole band's fit \
-                 is reported"
+                "{source}: fitting in {band}, the band the tremor's peak calls for, failed ({e}): the band {whole}'s \
+                 fit is reported"
             )),
         }
     }
-    let (inference, report) = infer_sensor(model, &first, setup, posture, settings, windows)?;
+    let in_whole = first.within(whole);
+    let whole_peak = in_whole.peak_hz();
+    let (inference, report) = infer_sensor(model, &in_whole, setup, posture, settings, windows)?;
     if let Some(fit) = inference.recordings.first() {
         warnings.extend(super::warnings::accelerometer_harmonic(source, fit));
     }
+    warnings.extend(super::band::peak_at_band_edge(
+        source,
+        whole,
+        whole_peak,
+        first.resolution_hz,
+    ));
     Ok(SensorRun {
         inference,
         report,

@@ -4,6 +4,7 @@
 //! run (the numbers may be right and the file unusual); they go to standard error and into fit.md and
 //! fit.json. Both catch a wrong angle unit that the readers' rule ([`crate::recording::units`]) lets through.
 
+use super::band::PEAK_MARGIN_HZ;
 use super::posture::PostureMismatch;
 use super::{Inference, RecordingFit};
 
@@ -239,8 +240,8 @@ pub fn band_below_harmonic(fit: &RecordingFit) -> Option<f64> {
 }
 
 /// The top (Hz) of a band that leaves the second harmonic of a peak at `peak_hz` out
-/// ([`band_top_below_harmonic_hz`]), when that is below `band_top_hz` and still holds the peak with 1 Hz to
-/// spare; `None` otherwise (the band already ends below it, or a cut band would hardly hold the peak).
+/// ([`band_top_below_harmonic_hz`]), when that is below `band_top_hz` and still holds the peak with
+/// [`PEAK_MARGIN_HZ`] to spare; `None` otherwise (the band already ends below it, or a cut band would hardly hold the peak).
 ///
 /// ```
 /// use tremorplan::inference::warnings::band_top_below_harmonic;
@@ -250,7 +251,7 @@ pub fn band_below_harmonic(fit: &RecordingFit) -> Option<f64> {
 /// ```
 pub fn band_top_below_harmonic(peak_hz: f64, band_top_hz: f64) -> Option<f64> {
     let high = band_top_below_harmonic_hz(peak_hz);
-    (high >= peak_hz + 1.0 && high < band_top_hz).then_some(high)
+    (high >= peak_hz + PEAK_MARGIN_HZ && high < band_top_hz).then_some(high)
 }
 
 /// An angle (rad) in degrees to 0.1°, without a sign on zero (`-0.0`).

@@ -514,6 +514,38 @@ impl TremorSpectrum {
     pub fn band_coherence(&self, i: usize, k: usize) -> f64 {
         self.csd.band_coherence(i, k, self.band)
     }
+
+    /// The tremor's peak (Hz): the peak of the channel with the most band power; `None` if every channel is
+    /// flat.
+    pub fn peak_hz(&self) -> Option<f64> {
+        self.channels
+            .iter()
+            .filter(|c| c.peak.is_some())
+            .max_by(|a, b| a.band_power_rad2.total_cmp(&b.band_power_rad2))
+            .and_then(|c| c.peak.map(|p| p.hz))
+    }
+
+    /// The same analysis over another band: the cross-spectrum holds every bin and a band only selects them,
+    /// so this is what [`analyze`] gives from the same samples with `settings` and `band`, without reading
+    /// them again (the no-tremor verdict included: `band` must hold enough of the power).
+    ///
+    /// ```
+    /// use tremorplan::recording::{Channel, Quantity, Recording, Unit, spectrum::*};
+    /// use tremorplan::Dof;
+    /// let t: Vec<f64> = (0..6000).map(|n| n as f64 / 100.0).collect();
+    /// let x = t.iter().map(|t| 0.01 * (2.0 * std::f64::consts::PI * 3.75 * t).sin()).collect();
+    /// let rec = Recording::new("pd.csv", t, vec![Channel { quantity: Quantity::Dof(Dof::Wfe), unit: Unit::Radian, samples: x }])?;
+    /// let settings = SpectralSettings::default(); // 4-12 Hz
+    /// let TremorOutcome::Tremor(s) = analyze(&rec, &settings)? else { panic!() };
+    /// assert_eq!(s.peak_hz(), Some(4.0)); // the band's edge: the tremor lies below it
+    /// let TremorOutcome::Tremor(wide) = s.within(Band::new(2.0, 12.0)?, &settings)? else { panic!() };
+    /// assert!((wide.peak_hz().unwrap() - 3.75).abs() < 0.05);
+    /// # Ok::<(), tremorplan::Error>(())
+    /// ```
+    pub fn within(&self, band: Band, settings: &SpectralSettings) -> Result<TremorOutcome> {
+        let flat: Vec<bool> = self.channels.iter().map(|c| c.flat).collect();
+        outcome(self.csd.clone(), &flat, &settings.with_band(band))
+    }
 }
 
 /// Why a recording shows no tremor.

@@ -10,6 +10,7 @@ use serde::Serialize;
 use super::svg::{Series, line_chart};
 use super::table::{Format, Provenance, json_bytes, render_rows};
 use crate::error::Result;
+use crate::inference::band::BandCut;
 use crate::inference::sensor_fit::SensorReport;
 use crate::inference::{Inference, InferenceSettings, RecordingFit};
 use crate::model::Model;
@@ -35,6 +36,10 @@ pub struct InferenceContext<'a> {
     /// For a wearable-sensor recording: where the sensor was, its mounting, what it can and cannot identify
     /// (fit.md's "What the sensor could and could not tell", fit.json's `sensor`).
     pub sensor: Option<&'a SensorReport>,
+    /// Set when the default band was changed for the tremor measured (its lower edge below a peak near it; for
+    /// a sensor also its top below the accelerometer's second harmonic): fit.md and plan.html say so, fit.json's
+    /// `band_cut`.
+    pub band_cut: Option<&'a BandCut>,
 }
 
 #[derive(Serialize, schemars::JsonSchema)]
@@ -45,6 +50,7 @@ pub(super) struct FitRecord<'a> {
     settings: &'a InferenceSettings,
     noise_model: &'static str,
     warnings: &'a [String],
+    band_cut: Option<&'a BandCut>,
     sensor: Option<&'a SensorReport>,
     inference: &'a Inference,
 }
@@ -147,6 +153,7 @@ pub fn write_inference(
         settings: context.settings,
         noise_model: NOISE_MODEL,
         warnings: &context.warnings,
+        band_cut: context.band_cut,
         sensor: context.sensor,
         inference,
     };
@@ -184,9 +191,6 @@ fn sensor_section(md: &mut String, s: &SensorReport) {
         s.rate_hz
     )
     .unwrap();
-    if let Some(cut) = &s.band_cut {
-        writeln!(md, "**The band was cut:** {}.\n", cut.describe()).unwrap();
-    }
     let m = &s.mounting;
     if let (Some(g), Some(n)) = (m.gravity_measured_m_s2, m.gravity_norm_m_s2) {
         writeln!(
@@ -315,6 +319,9 @@ pub fn fit_markdown(model: &Model, inference: &Inference, context: &InferenceCon
         }
     )
     .unwrap();
+    if let Some(cut) = context.band_cut {
+        writeln!(md, "**The default band was changed:** {}.\n", cut.describe()).unwrap();
+    }
     if !context.warnings.is_empty() {
         writeln!(md, "## Warnings\n").unwrap();
         for w in &context.warnings {

@@ -52,6 +52,14 @@ pub fn inference_html(model: &Model, inference: &Inference, context: &InferenceC
     );
     page.section("drive", "The inferred drive", &drive(inference));
     let mut warn = String::new();
+    if let Some(cut) = context.band_cut {
+        write!(
+            warn,
+            "<p><strong>The default band was changed:</strong> {}.</p>\n",
+            escape(&cut.describe())
+        )
+        .unwrap();
+    }
     if context.warnings.is_empty() {
         warn.push_str("<p class=\"ok\">No warning.</p>\n");
     } else {
@@ -203,14 +211,6 @@ fn sensor_section(s: &crate::inference::sensor_fit::SensorReport) -> String {
         s.rate_hz
     )
     .unwrap();
-    if let Some(cut) = &s.band_cut {
-        write!(
-            out,
-            "<p><strong>The band was cut:</strong> {}.</p>\n",
-            escape(&cut.describe())
-        )
-        .unwrap();
-    }
     let m = &s.mounting;
     match (m.given, m.psi_deg) {
         (true, _) => write!(

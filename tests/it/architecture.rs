@@ -96,6 +96,8 @@ const FOLDER_LAYERS: &[(&str, &[&[&str]])] = &[
     (
         "inference",
         &[
+            // The band fitted, as the tremor measured calls for it.
+            &["band"],
             &["solver", "observation", "posture", "identify", "simulate", "sensor"],
             // A sensor's measured spectra and synthetic sensor recordings.
             &["design", "sensor_spectrum", "sensor_simulate"],

@@ -128,6 +128,7 @@ fn opposite_moment_arms_give_identical_spectra_and_fit_md_says_so() {
         settings: &settings,
         warnings: Vec::new(),
         sensor: None,
+        band_cut: None,
     };
     let md = tremorplan::report::inference::fit_markdown(&model, &fit, &context);
     assert!(

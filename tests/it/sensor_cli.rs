@@ -444,7 +444,7 @@ fn an_accelerometers_second_harmonic_in_a_band_given_is_a_warning_and_the_defaul
         "the cut band leaves the harmonic out: {e}"
     );
     assert!(
-        e.contains("the band ends below it, 4–") && !e.contains("WARNING: "),
+        e.contains("the band ends below it; fitted over 4–") && !e.contains("WARNING: "),
         "{e}"
     );
     let cut = &auto["sensor"]["band_cut"];
@@ -461,7 +461,7 @@ fn an_accelerometers_second_harmonic_in_a_band_given_is_a_warning_and_the_defaul
         "the harmonic stands out: {cut}"
     );
     assert!(
-        md.contains("**The band was cut:**") && md.contains("--band 4:12 fits the whole band"),
+        md.contains("**The default band was changed:**") && md.contains("--band 4:12 fits the band 4–12 Hz as it is"),
         "{md}"
     );
     assert!(
@@ -485,4 +485,113 @@ fn an_accelerometers_second_harmonic_in_a_band_given_is_a_warning_and_the_defaul
         auto_chi2 < 2.0 && auto_chi2 < whole_chi2 / 2.0,
         "{whole_chi2} -> {auto_chi2}"
     );
+}
+
+/// A slow (Parkinsonian-like) tremor at 3.6 Hz, below the default band's 4 Hz, recorded as joint angles and by a
+/// watch: fitted from 4 Hz the band holds only the tremor's upper flank and every amplitude counts only the
+/// power within it, so the planted FCR 0.1 and ECRL 0.05 MVC fall outside their intervals at a good χ². With the
+/// default band its lower edge moves below the peak and the intervals hold them; a band given that starts at
+/// the peak is fitted as given, with the warning.
+#[test]
+fn a_tremor_below_the_default_band_moves_its_lower_edge_and_a_band_given_there_warns() {
+    let dir = common::scratch_dir("sensor-cli-slow");
+    let planted = [("FCR", 0.1), ("ECRL", 0.05)];
+    let amplitudes = |fit: &serde_json::Value| -> Vec<(f64, f64, f64)> {
+        planted
+            .iter()
+            .map(|(name, _)| {
+                let m = fit["inference"]["muscles"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|m| m["muscle"] == *name)
+                    .unwrap();
+                (
+                    m["amplitude_mvc"].as_f64().unwrap(),
+                    m["min_mvc"].as_f64().unwrap(),
+                    m["max_mvc"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    for sensor in [false, true] {
+        let file = dir.join(if sensor { "watch.csv" } else { "angles.csv" });
+        let mut args = vec![
+            "simulate",
+            "--muscles",
+            "FCR=0.1,ECRL=0.05",
+            "--posture",
+            "4",
+            "--peak-hz",
+            "3.6",
+            "-o",
+            file.to_str().unwrap(),
+        ];
+        if sensor {
+            args.extend_from_slice(&["--sensor", "forearm"]);
+        }
+        let o = tremorplan(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let run = |band: Option<&str>, out: &str| {
+            let out = dir.join(out);
+            let mut args = vec!["infer", file.to_str().unwrap(), "--posture", "4"];
+            if sensor {
+                args.extend_from_slice(&["--sensor", "forearm"]);
+            }
+            if let Some(b) = band {
+                args.extend_from_slice(&["--band", b]);
+            }
+            args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+            let o = tremorplan(&args);
+            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+            let fit: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+            let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
+            (stderr(&o), fit, md)
+        };
+        let what = if sensor { "watch" } else { "joint angles" };
+        // The default band: its lower edge below the peak, said on stderr, in fit.md and fit.json.
+        let (e, auto, md) = run(None, &format!("{what}-default"));
+        let cut = &auto["band_cut"];
+        assert_eq!(cut["first_hz"], serde_json::json!([4.0, 12.0]), "{what}: {cut}");
+        let low = cut["fitted_hz"][0].as_f64().unwrap();
+        assert!((2.0..=2.5).contains(&low), "{what}: {cut}");
+        assert!(e.contains("so part of its power lies below 4 Hz"), "{e}");
+        assert!(md.contains("**The default band was changed:**"), "{md}");
+        assert!(
+            md.contains(&format!("Fitted over {low}–")),
+            "fit.md names the band fitted"
+        );
+        if sensor {
+            assert_eq!(
+                auto["sensor"]["band_cut"], *cut,
+                "the sensor's record and the run's agree"
+            );
+        }
+        // ... and the planted amplitudes lie within their intervals.
+        for ((name, truth), (fitted, lo, hi)) in planted.iter().zip(amplitudes(&auto)) {
+            println!("{what}, default band from {low} Hz: {name} {fitted:.3} ({lo:.3}-{hi:.3}) MVC, planted {truth}");
+            assert!(lo <= *truth && *truth <= hi, "{what}: {name} {lo}-{hi} misses {truth}");
+        }
+        // A band given from 4 Hz: fitted as given, with the warning; its intervals miss the planted drive.
+        let (e, given, _) = run(Some("4:12"), &format!("{what}-given"));
+        assert!(given["band_cut"].is_null());
+        assert!(
+            e.contains("WARNING") && e.contains("largest at the band's lower edge (4 Hz)"),
+            "{e}"
+        );
+        let warned = given["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().is_some_and(|w| w.contains("--band 2:12")));
+        assert!(warned, "{}", given["warnings"]);
+        for ((name, truth), (fitted, lo, hi)) in planted.iter().zip(amplitudes(&given)) {
+            println!("{what}, --band 4:12: {name} {fitted:.3} ({lo:.3}-{hi:.3}) MVC, planted {truth}");
+            assert!(
+                hi < *truth,
+                "{what}: from 4 Hz {name}'s interval {lo}-{hi} reaches {truth}"
+            );
+        }
+    }
 }

@@ -12,7 +12,7 @@ use tremorplan::Model;
 use tremorplan::dof::Vec7;
 use tremorplan::inference::sensor::{SensorModel, SensorSite, identifiability, parse_mounting};
 use tremorplan::inference::sensor_fit::{Mounting, SensorSetup};
-use tremorplan::inference::sensor_run::infer_sensor_with_band_rule;
+use tremorplan::inference::sensor_run::{infer_sensor_with_band_rule, search_band};
 use tremorplan::inference::sensor_simulate::{Jitter, reading, simulate_imu};
 use tremorplan::inference::sensor_spectrum::{WindowSelection, sensor_spectrum};
 use tremorplan::inference::simulate::{SimulationSettings, SyntheticPatient};
@@ -249,10 +249,16 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
         let sensor = SensorModel::new(site, distance, truth_mounting, true);
         let chunk = simulate_imu(model, &posture, &patient, &sensor, &sim, Jitter::LikeVerilyWatch, 0).unwrap();
         let mut source = Mem::new(chunk, &format!("synthetic {} patient {seed}", site.name()));
+        // infer's rule computes the default band's spectra from 2 Hz, where its lower edge may move
+        let spectra_band = if infer_rule() {
+            search_band(s.spectral.band).unwrap()
+        } else {
+            s.spectral.band
+        };
         let spectrum = sensor_spectrum(
             &mut source,
             &ResampleSettings::default(),
-            s.spectral.band,
+            spectra_band,
             0.25,
             WindowSelection::All,
         )

@@ -49,6 +49,28 @@ fn simulated_watch(dir: &Path, extra: &[&str]) -> std::path::PathBuf {
     csv
 }
 
+/// `infer FILE --posture 4 [--sensor forearm] [--band BAND] --out OUT` (exit 0): its stderr, fit.json and fit.md.
+fn infer_at_posture_4(
+    file: &Path,
+    sensor: bool,
+    band: Option<&str>,
+    out: &Path,
+) -> (String, serde_json::Value, String) {
+    let mut args = vec!["infer", file.to_str().unwrap(), "--posture", "4"];
+    if sensor {
+        args.extend_from_slice(&["--sensor", "forearm"]);
+    }
+    if let Some(b) = band {
+        args.extend_from_slice(&["--band", b]);
+    }
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    let o = tremorplan(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let fit: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
+    (stderr(&o), fit, md)
+}
+
 /// fit.json of `infer CSV --sensor forearm --posture 4 --band 4:10 --out OUT` with `extra` options.
 fn inferred_watch(csv: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec![
@@ -404,20 +426,7 @@ fn ppp_watch_worked_example() {
 fn an_accelerometers_second_harmonic_in_a_band_given_is_a_warning_and_the_default_band_is_cut_below_it() {
     let dir = common::scratch_dir("sensor-cli-harmonic");
     let csv = simulated_watch(&dir, &[]);
-    let run = |band: Option<&str>, out: &str| {
-        let out = dir.join(out);
-        let mut args = vec!["infer", csv.to_str().unwrap(), "--sensor", "forearm", "--posture", "4"];
-        if let Some(b) = band {
-            args.extend_from_slice(&["--band", b]);
-        }
-        args.extend_from_slice(&["--out", out.to_str().unwrap()]);
-        let o = tremorplan(&args);
-        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        let fit: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
-        let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
-        (stderr(&o), fit, md)
-    };
+    let run = |band: Option<&str>, out: &str| infer_at_posture_4(&csv, true, band, &dir.join(out));
     let harmonic_warning = |fit: &serde_json::Value| {
         fit["warnings"]
             .as_array()
@@ -532,23 +541,7 @@ fn a_tremor_below_the_default_band_moves_its_lower_edge_and_a_band_given_there_w
         }
         let o = tremorplan(&args);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        let run = |band: Option<&str>, out: &str| {
-            let out = dir.join(out);
-            let mut args = vec!["infer", file.to_str().unwrap(), "--posture", "4"];
-            if sensor {
-                args.extend_from_slice(&["--sensor", "forearm"]);
-            }
-            if let Some(b) = band {
-                args.extend_from_slice(&["--band", b]);
-            }
-            args.extend_from_slice(&["--out", out.to_str().unwrap()]);
-            let o = tremorplan(&args);
-            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-            let fit: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
-            let md = std::fs::read_to_string(out.join("fit.md")).unwrap();
-            (stderr(&o), fit, md)
-        };
+        let run = |band: Option<&str>, out: &str| infer_at_posture_4(&file, sensor, band, &dir.join(out));
         let what = if sensor { "watch" } else { "joint angles" };
         // The default band: its lower edge below the peak, said on stderr, in fit.md and fit.json.
         let (e, auto, md) = run(None, &format!("{what}-default"));

@@ -197,9 +197,11 @@ fn settings() -> InferenceSettings {
     }
 }
 
-/// `TREMORPLAN_SENSOR_STUDY_BAND_RULE=infer`: `infer --sensor`'s default band (4–12 Hz; measured 96.0 % coverage
-/// for the watch and 96.6 % for the hand sensor on 200 patients) instead of the study's own 2.5–10 Hz; in both the
-/// top ends below twice the measured peak less 1.5 Hz (`infer_sensor_with_band_rule`).
+/// `TREMORPLAN_SENSOR_STUDY_BAND_RULE=infer`: `infer --sensor`'s default band (4–12 Hz, its spectra from 2 Hz,
+/// its lower edge below a peak within 1 Hz of it; measured 98.5 % coverage for the watch and 98.0 % for the hand
+/// sensor on 200 patients, against 96.0 % and 96.6 % with the lower edge fixed at 4 Hz) instead of the study's
+/// own 2.5–10 Hz; in both the top ends below twice the measured peak less 1.5 Hz
+/// (`infer_sensor_with_band_rule`).
 fn infer_rule() -> bool {
     std::env::var("TREMORPLAN_SENSOR_STUDY_BAND_RULE").is_ok_and(|v| v == "infer")
 }
@@ -215,6 +217,8 @@ struct Tally {
     group_sizes: Vec<usize>,
     bounded_planted: usize,
     band_cut: usize,
+    band_top_cut: usize,
+    band_lowered: usize,
 }
 
 /// Whether planted muscle `j` is covered: by its own interval, or by its group's for the group's combined
@@ -284,6 +288,8 @@ fn run(model: &Model, seeds: std::ops::Range<u64>, site: SensorSite) -> Tally {
         )
         .unwrap();
         t.band_cut += usize::from(run.report.band_cut.is_some());
+        t.band_top_cut += usize::from(run.report.band_cut.as_ref().is_some_and(|c| c.top_cut()));
+        t.band_lowered += usize::from(run.report.band_cut.as_ref().is_some_and(|c| c.lowered()));
         let (fit, report) = (run.inference, run.report);
         let truth = patient.amplitudes();
         t.patients += 1;
@@ -345,8 +351,8 @@ fn report(label: &str, t: &mut Tally) -> f64 {
     println!(
         "{label}: {} patients, {} planted muscles: coverage {:.1} % ({}/{}) by own or group interval, {:.1} % ({}) by own \
          interval; planted muscles bounded below the cap {}/{}; groups per patient {:.1} (median size {}); mounting error \
-         median {:.1} deg, above 10 deg in {} patients; median consistent mounting angles {}; band cut below the \
-         harmonic for {} patients",
+         median {:.1} deg, above 10 deg in {} patients; median consistent mounting angles {}; band changed for \
+         {} patients (its top below the harmonic for {}, its lower edge below the peak for {})",
         t.patients,
         t.planted,
         100.0 * coverage,
@@ -361,7 +367,9 @@ fn report(label: &str, t: &mut Tally) -> f64 {
         median(&mut t.psi_errors_deg),
         t.psi_errors_deg.iter().filter(|&&e| e > 10.0).count(),
         median(&mut consistent),
-        t.band_cut
+        t.band_cut,
+        t.band_top_cut,
+        t.band_lowered
     );
     coverage
 }

@@ -53,6 +53,25 @@ pub fn band_low_below_peak(default: Band, peak_in: impl Fn(Band) -> Option<f64>)
 /// The lower edge (Hz) of the default band `settings.band` for recordings of joint angles analysed in it
 /// (`spectra`): the lowest [`band_low_below_peak`] of any of them (one band for all), with that recording's peak
 /// (Hz) in the lowered band; `None` when every peak has [`PEAK_MARGIN_HZ`] above the edge.
+///
+/// ```
+/// use tremorplan::inference::band::spectra_band_low;
+/// use tremorplan::recording::{Channel, Quantity, Recording, Unit, spectrum::*};
+/// use tremorplan::Dof;
+/// let t: Vec<f64> = (0..6000).map(|n| n as f64 / 100.0).collect();
+/// let tremor = |hz: f64| -> Recording {
+///     let x = t.iter().map(|t| 0.02 * (2.0 * std::f64::consts::PI * hz * t).sin()).collect();
+///     Recording::new("w.csv", t.clone(), vec![Channel { quantity: Quantity::Dof(Dof::Wfe), unit: Unit::Radian, samples: x }]).unwrap()
+/// };
+/// let settings = SpectralSettings::default(); // 4-12 Hz
+/// let TremorOutcome::Tremor(slow) = analyze(&tremor(3.75), &settings)? else { panic!() };
+/// let TremorOutcome::Tremor(fast) = analyze(&tremor(6.0), &settings)? else { panic!() };
+/// assert_eq!(spectra_band_low(&[&fast], &settings), None);
+/// let (low, peak) = spectra_band_low(&[&fast, &slow], &settings).unwrap();
+/// assert_eq!(low, 2.5);
+/// assert!((peak - 3.75).abs() < 0.05);
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
 pub fn spectra_band_low(spectra: &[&TremorSpectrum], settings: &SpectralSettings) -> Option<(f64, f64)> {
     let default = settings.band;
     let peak_in = |s: &TremorSpectrum, b: Band| match s.within(b, settings) {
@@ -126,6 +145,14 @@ pub struct BandCut {
 impl BandCut {
     /// The default band `first` whose lower edge moved to `low_hz` for a peak at `peak_hz` (recordings of
     /// joint angles: [`spectra_band_low`]), fitted with `reduced_chi2`.
+    ///
+    /// ```
+    /// use tremorplan::inference::band::BandCut;
+    /// use tremorplan::recording::spectrum::Band;
+    /// let cut = BandCut::lower_edge(Band::TREMOR, 2.5, 3.6, 0.9);
+    /// assert!(cut.lowered() && !cut.top_cut());
+    /// assert!(cut.describe().contains("the band starts at 2.5 Hz; fitted over 2.5–12 Hz"), "{}", cut.describe());
+    /// ```
     pub fn lower_edge(first: Band, low_hz: f64, peak_hz: f64, reduced_chi2: f64) -> BandCut {
         BandCut {
             first_hz: [first.low_hz(), first.high_hz()],

@@ -66,7 +66,7 @@ Example (repository root, ``../shared`` next to it; ``scan`` about 15 minutes, `
         --samples-cache /tmp/fit/samples.npz --scan-cache /tmp/shoulder_scan --lengths-cache /tmp/shoulder_lengths \\
         --lattice-cache /tmp/shoulder_lattice4
     # at 3 deg (338184 nodes), refined around the postures it leaves to the surface (850 postures: 183600 lengths
-    # per factor, about 7 minutes each)
+    # per factor, about 6.5 minutes each)
     /tmp/osenv/bin/python tools/shoulder_density.py lattice --osim ../shared/models/MOBL_ARMS_41.osim \\
         --scale-factors ../shared/models/effective_scale_factors.json --cache /tmp/shoulder_lattice3 --step-deg 3
     /tmp/osenv/bin/python tools/shoulder_density.py refine --osim ../shared/models/MOBL_ARMS_41.osim \\

@@ -6,13 +6,13 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tremorplan::error::Error;
-use tremorplan::inference::band::{BandCut, spectra_band_low};
+use tremorplan::inference::band::BandCut;
+use tremorplan::inference::observation::{Recorded, observations_in_band};
 use tremorplan::inference::posture::{PostureChoice, operating_posture, posture_mismatches};
 use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
 use tremorplan::inference::warnings::{POSTURE_TOLERANCE_RAD, implausible_drive, posture_far};
 use tremorplan::inference::{InferenceSettings, Observation, Prior, infer as run_infer};
-use tremorplan::model::Posture;
-use tremorplan::recording::spectrum::{Band, Resolution, TremorOutcome, TremorSpectrum, analyze};
+use tremorplan::recording::spectrum::{Band, Resolution, TremorOutcome, analyze};
 
 use crate::model::PyModel;
 use crate::recording::{Read, angle_unit, from_dict, read, unit_check};
@@ -125,12 +125,6 @@ fn band_cut_json(cut: Option<&BandCut>) -> tremorplan::Result<Option<String>> {
 /// text, for a sensor recording fit.json's `sensor` as JSON, and fit.json's `band_cut` as JSON.
 type Inferred = (String, Vec<String>, Vec<String>, String, Option<String>, Option<String>);
 
-/// A recording read: a summary's observation, or an angle recording's spectrum at its operating posture.
-enum Pending {
-    Summary(Observation),
-    Spectrum(TremorSpectrum, Posture),
-}
-
 /// Infers the drive; see `tremorplan.infer`. Returns the inference as JSON (the `inference` object of the
 /// CLI's fit.json), the run's warnings, the recordings' sources, drive.csv's text and (a wearable-sensor
 /// recording) the `sensor` object of fit.json.
@@ -227,7 +221,7 @@ pub fn infer(
     let unit = angle_unit(units)?;
     let check = unit_check(trust_units);
     let outcome = py.detach(move || -> tremorplan::Result<Result<_, String>> {
-        let mut pending = Vec::new();
+        let mut recorded = Vec::new();
         let mut warnings = Vec::new();
         let mut sources = Vec::new();
         for (input, posture) in inputs.into_iter().zip(&chosen) {
@@ -248,7 +242,7 @@ pub fn infer(
                         ));
                     };
                     match Observation::from_summary(&summary, m.postures[*i].clone()) {
-                        Ok(o) => pending.push(Pending::Summary(o)),
+                        Ok(o) => recorded.push(Recorded::Summary(o)),
                         Err(Error::Invalid { message, .. }) if message.contains("no tremor") => {
                             return Ok(Err(format!("{}: {message}", summary.source)));
                         }
@@ -272,39 +266,17 @@ pub fn infer(
                         let far = posture_mismatches(&recording, given, POSTURE_TOLERANCE_RAD);
                         warnings.extend(posture_far(recording.source(), &given.label(), &far));
                     }
-                    pending.push(Pending::Spectrum(spectrum, operating));
+                    recorded.push(Recorded::Spectrum(spectrum, operating));
                 }
             }
         }
-        // With the default band, its lower edge moves below a peak near it, as the CLI's does.
-        let spectra: Vec<&TremorSpectrum> = pending
-            .iter()
-            .filter_map(|p| match p {
-                Pending::Spectrum(s, _) => Some(s),
-                Pending::Summary(_) => None,
-            })
-            .collect();
+        // With the default band, its lower edge moves below a slow tremor's peak, as the CLI's does.
         let first_band = settings.spectral.band;
-        let lowered = band
-            .is_none()
-            .then(|| spectra_band_low(&spectra, &settings.spectral))
-            .flatten();
+        let in_band = observations_in_band(recorded, &settings.spectral, band.is_none())?;
         let mut settings = settings;
-        if let Some((low, _)) = lowered {
-            settings = settings.with_band(Band::new(low, first_band.high_hz())?);
-        }
-        let mut observations = Vec::new();
-        for p in pending {
-            match p {
-                Pending::Summary(o) => observations.push(o),
-                Pending::Spectrum(s, operating) => {
-                    let (o, edge) =
-                        Observation::from_spectrum_in_band(&s, settings.spectral.band, &settings.spectral, operating)?;
-                    warnings.extend(edge);
-                    observations.push(o);
-                }
-            }
-        }
+        settings.spectral = in_band.settings;
+        warnings.extend(in_band.warnings);
+        let (observations, lowered) = (in_band.observations, in_band.lowered);
         let inference = run_infer(&m, &observations, &settings)?;
         warnings.extend(implausible_drive(&inference));
         let json = serde_json::to_string(&inference).map_err(|e| Error::render("inference", e))?;

@@ -8,16 +8,16 @@ use super::args::{ModelArg, parse_postures};
 use super::{Console, Outcome};
 use crate::error::{Error, Result};
 use crate::inference::band::BandCut;
-use crate::inference::band::spectra_band_low;
+use crate::inference::observation::{Recorded, observations_in_band};
 use crate::inference::posture::{PostureChoice, operating_posture_at, posture_mismatches_at};
 use crate::inference::warnings::{POSTURE_TOLERANCE_RAD, implausible_drive, posture_far};
 use crate::inference::{InferenceSettings, Observation, Prior, drive_file, infer};
-use crate::model::{Model, Posture};
+use crate::model::Model;
 use crate::output::OutputDir;
 use crate::progress::Progress;
 use crate::recording::AngleUnit;
 use crate::recording::read::{SUMMARY_HEADER, read_summary};
-use crate::recording::spectrum::{Band, Resolution, TremorOutcome, TremorSpectrum};
+use crate::recording::spectrum::{Band, Resolution, TremorOutcome};
 use crate::recording::stream::{DEFAULT_MAX_DURATION_S, StreamSettings, analyze_file};
 use crate::recording::units::UnitCheck;
 use crate::report::inference::{InferenceContext, write_inference};
@@ -217,13 +217,8 @@ fn is_summary(path: &Path) -> Result<bool> {
     }
 }
 
-/// What one recording gave: a summary's observation, or an angle file's spectrum (in the settings' band) with its
-/// operating posture and warnings, or the message that it shows no tremor.
-enum Observed {
-    Summary(Observation),
-    Spectrum(TremorSpectrum, Posture, Vec<String>),
-    NoTremor(String),
-}
+/// One recording read with its warnings, or the message that it shows no tremor.
+type Observed = std::result::Result<(Recorded, Vec<String>), String>;
 
 /// One recording's observation or spectrum (and the warning that its mean posture is far from the one given),
 /// or the message that it shows no tremor.
@@ -240,9 +235,9 @@ fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn 
             ));
         };
         return match Observation::from_summary(&summary, c.model.postures[i].clone()) {
-            Ok(o) => Ok(Observed::Summary(o)),
+            Ok(o) => Ok(Ok((Recorded::Summary(o), Vec::new()))),
             Err(Error::Invalid { message, .. }) if message.contains("no tremor") => {
-                Ok(Observed::NoTremor(format!("{}: {message}", path.display())))
+                Ok(Err(format!("{}: {message}", path.display())))
             }
             Err(e) => Err(e),
         };
@@ -255,7 +250,7 @@ fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn 
     let analysis = analyze_file(path, &stream, &c.settings.spectral, progress)?;
     let spectrum = match analysis.outcome {
         TremorOutcome::Tremor(s) => s,
-        TremorOutcome::NoTremor(none) => return Ok(Observed::NoTremor(none.to_string())),
+        TremorOutcome::NoTremor(none) => return Ok(Err(none.to_string())),
     };
     let choice = match posture {
         Some(i) => PostureChoice::Tabulated(i),
@@ -271,14 +266,13 @@ fn observe(c: &InferConfig, path: &Path, posture: Option<usize>, progress: &dyn 
         }
         None => Vec::new(),
     };
-    Ok(Observed::Spectrum(spectrum, operating, warnings))
+    Ok(Ok((Recorded::Spectrum(spectrum, operating), warnings)))
 }
 
 pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
     let mut c = InferConfig::parse(&args, console)?;
     // Refused before any work if the folder holds something else.
     let mut folder = OutputDir::create(&args.out, "infer")?;
-    let mut observations = Vec::new();
     let mut warnings = Vec::new();
     let mut sensor_report = None;
     let mut sensor_inference = None;
@@ -309,7 +303,7 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
         sensor_inference = Some(inference);
         sensor_report = Some(report);
     }
-    let mut observed = Vec::new();
+    let mut recorded = Vec::new();
     for (path, posture) in args
         .recordings
         .iter()
@@ -318,43 +312,22 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
     {
         let bar = console.progress();
         match observe(&c, path, *posture, &bar)? {
-            Observed::NoTremor(no_tremor) => {
+            Ok((r, w)) => {
+                recorded.push(r);
+                warnings.extend(w);
+            }
+            Err(no_tremor) => {
                 console.note(&format!("{no_tremor}; no drive inferred, nothing written"));
                 return Ok(Outcome::CheckFailed);
             }
-            o => observed.push(o),
         }
     }
-    // With the default band, its lower edge moves below a peak near it (one band for every recording); the
-    // spectra hold every bin, so nothing is read again.
-    let spectra: Vec<&TremorSpectrum> = observed
-        .iter()
-        .filter_map(|o| match o {
-            Observed::Spectrum(s, ..) => Some(s),
-            _ => None,
-        })
-        .collect();
-    let lowered = match args.band {
-        None => spectra_band_low(&spectra, &c.settings.spectral),
-        Some(_) => None,
-    };
+    // With the default band, its lower edge moves below a slow tremor's peak (one band for every recording).
     let first_band = c.settings.spectral.band;
-    if let Some((low, _)) = lowered {
-        c.settings = c.settings.with_band(Band::new(low, first_band.high_hz())?);
-    }
-    for o in observed {
-        match o {
-            Observed::Summary(o) => observations.push(o),
-            Observed::Spectrum(s, operating, w) => {
-                let (o, edge) =
-                    Observation::from_spectrum_in_band(&s, c.settings.spectral.band, &c.settings.spectral, operating)?;
-                warnings.extend(w);
-                warnings.extend(edge);
-                observations.push(o);
-            }
-            Observed::NoTremor(_) => unreachable!("returned above"),
-        }
-    }
+    let in_band = observations_in_band(recorded, &c.settings.spectral, args.band.is_none())?;
+    c.settings.spectral = in_band.settings;
+    warnings.extend(in_band.warnings);
+    let (observations, lowered) = (in_band.observations, in_band.lowered);
     let inference = match sensor_inference {
         Some(i) => i,
         None => infer(&c.model, &observations, &c.settings)?,

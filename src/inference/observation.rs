@@ -141,6 +141,88 @@ pub struct Observation {
     pub noise_floor: bool,
 }
 
+/// A recording read for the fit: a summary's observation, or an angle recording's spectrum (analysed in the
+/// settings' band) at its operating posture.
+pub enum Recorded {
+    /// A summary: its band powers are its own, no band moves them.
+    Summary(Observation),
+    /// An angle recording's spectrum and its operating posture.
+    Spectrum(TremorSpectrum, Posture),
+}
+
+/// What [`observations_in_band`] gives: the observations in the recordings' order, the band fitted, how its
+/// lower edge moved (the edge and the peak that moved it, Hz), and the warnings where a peak lies at the band's
+/// edge.
+pub struct InBand {
+    /// One per recording, in order.
+    pub observations: Vec<Observation>,
+    /// The settings with the band fitted.
+    pub settings: SpectralSettings,
+    /// With the default band: its new lower edge and the peak that moved it ([`super::band::spectra_band_low`]).
+    pub lowered: Option<(f64, f64)>,
+    /// [`super::band::peak_at_band_edge`] of each angle recording.
+    pub warnings: Vec<String>,
+}
+
+/// The observations of `recorded` in one band, as `infer` (the CLI and the Python package) fits them: with
+/// `band_auto` (the settings' band is the default) its lower edge moves below a slow tremor's peak
+/// ([`super::band::spectra_band_low`], one band for every recording), each angle recording's spectrum takes the
+/// band's bins (nothing is read again: [`Observation::from_spectrum_in_band`]), with the warning where its peak
+/// lies at the band's edge.
+///
+/// ```
+/// # use tremorplan::recording::{Channel, Quantity, Recording, Unit, spectrum::*};
+/// # use tremorplan::Dof;
+/// use tremorplan::inference::observation::{Recorded, observations_in_band};
+/// let t: Vec<f64> = (0..6000).map(|n| n as f64 / 100.0).collect();
+/// let wfe = t.iter().map(|t| 0.02 * (2.0 * std::f64::consts::PI * 3.75 * t).sin()).collect();
+/// let rec = Recording::new("w.csv", t, vec![Channel { quantity: Quantity::Dof(Dof::Wfe), unit: Unit::Radian, samples: wfe }])?;
+/// let settings = SpectralSettings::default(); // 4-12 Hz
+/// let TremorOutcome::Tremor(s) = analyze(&rec, &settings)? else { panic!() };
+/// let posture = tremorplan::Model::embedded_default()?.postures[0].clone();
+/// let auto = observations_in_band(vec![Recorded::Spectrum(s.clone(), posture.clone())], &settings, true)?;
+/// assert_eq!((auto.settings.band.low_hz(), auto.warnings.len()), (2.5, 0));
+/// let given = observations_in_band(vec![Recorded::Spectrum(s, posture)], &settings, false)?;
+/// assert!(given.lowered.is_none() && given.warnings[0].contains("lower edge (4 Hz)"));
+/// # Ok::<(), tremorplan::Error>(())
+/// ```
+pub fn observations_in_band(recorded: Vec<Recorded>, settings: &SpectralSettings, band_auto: bool) -> Result<InBand> {
+    let spectra: Vec<&TremorSpectrum> = recorded
+        .iter()
+        .filter_map(|r| match r {
+            Recorded::Spectrum(s, _) => Some(s),
+            Recorded::Summary(_) => None,
+        })
+        .collect();
+    let lowered = if band_auto {
+        super::band::spectra_band_low(&spectra, settings)
+    } else {
+        None
+    };
+    let settings = match lowered {
+        Some((low, _)) => settings.with_band(Band::new(low, settings.band.high_hz())?),
+        None => *settings,
+    };
+    let mut observations = Vec::with_capacity(recorded.len());
+    let mut warnings = Vec::new();
+    for r in recorded {
+        match r {
+            Recorded::Summary(o) => observations.push(o),
+            Recorded::Spectrum(s, posture) => {
+                let (o, edge) = Observation::from_spectrum_in_band(&s, settings.band, &settings, posture)?;
+                warnings.extend(edge);
+                observations.push(o);
+            }
+        }
+    }
+    Ok(InBand {
+        observations,
+        settings,
+        lowered,
+        warnings,
+    })
+}
+
 impl Observation {
     /// [`Observation::from_spectrum`] over `band` (an angle recording analysed in another band, e.g. the
     /// default band whose lower edge moved below the tremor's peak: [`super::band::spectra_band_low`]; the

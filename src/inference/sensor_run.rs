@@ -370,6 +370,7 @@ pub fn infer_sensor_with_band_rule(
     let peak_hz = first.within(lowered).peak_hz();
     let cut_top =
         super::warnings::band_top_below_harmonic(peak_hz, whole.high_hz()).filter(|_| band_auto && accelerometer);
+    let in_whole = first.within(whole);
     let mut warnings = Vec::new();
     if low.is_some() || cut_top.is_some() {
         let band = Band::new(lowered.low_hz(), cut_top.unwrap_or(whole.high_hz()))?;
@@ -377,7 +378,6 @@ pub fn infer_sensor_with_band_rule(
         // the changed band's bins of the same spectra: the recording is not read again
         match infer_sensor(model, &first.within(band), setup, posture, &cut_settings, windows) {
             Ok((inference, mut report)) => {
-                let in_whole = first.within(whole);
                 let acc: Vec<f64> = in_whole
                     .measured
                     .iter()
@@ -412,7 +412,6 @@ pub fn infer_sensor_with_band_rule(
             )),
         }
     }
-    let in_whole = first.within(whole);
     let whole_peak = in_whole.peak_hz();
     let (inference, report) = infer_sensor(model, &in_whole, setup, posture, settings, windows)?;
     if let Some(fit) = inference.recordings.first() {

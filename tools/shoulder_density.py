@@ -228,7 +228,7 @@ def load_chunks(cache, prefix, keys):
 
 def jump_distance(scan, spans, cls, err):
     """Held-out RMS over trustworthy shoulder entries by distance to the nearest length jump along the shoulder's
-    axes."""
+    axes; returns the distances (``length_jump_distance``)."""
     dist = length_jump_distance(scan)
     n = dist.shape[0]
     E, D = [], []
@@ -248,6 +248,7 @@ def jump_distance(scan, spans, cls, err):
     big = np.abs(E) > 2e-3
     print("  of the %d entries with error > 2 mm, %.1f %% lie within 15 deg of a jump" % (
         big.sum(), 100 * np.mean(np.isfinite(D[big]))))
+    return dist
 
 
 def length_jump_distance(scan):
@@ -429,7 +430,8 @@ def lattice_predict(axes, L, qh, muscles):
 def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds, fd=None, disc=None):
     """ENO lattice interpolation of the shoulder-only muscles, the surface where no stencil is smooth enough.
     With ``fd`` (-dL/dq by the classifier's differences) and ``disc`` (``discontinuity_distance``), the entries the
-    lattice serves split by distance to OpenSim's nearest discontinuity, against both references."""
+    lattice serves split by distance to OpenSim's nearest discontinuity, against both references. Returns the
+    lattice's axes, L and fit (``lattice_predict``)."""
     axes, L = load_lattice(cache)
     shape, steps = L.shape[:3], [a[1] - a[0] for a in axes]
     muscles, crossing = lattice_muscles(spans)
@@ -500,21 +502,20 @@ def lattice_fit(cache, spans, cls, err, qh, Rh, thresholds, fd=None, disc=None):
                   "lattice - (-dL/dq) %.3f mm (the surface - computeMomentArm %.3f)" % (
                       "every entry" if d == 0 else "no discontinuity of L or its slope within %d deg" % d,
                       100.0 * cnt / tot, rms_mm(lr), rms_mm(lf[np.isfinite(lf)]), rms_mm(sr)), flush=True)
+    return axes, L, fitted
 
 
 REFINE_BLOCK = 6                         # refined nodes per axis around a posture: its cell's 27 ENO stencils
 
 
-def unserved_postures(axes, L, qh, cls, spans, threshold_m):
-    """The postures where the lattice leaves a trustworthy shoulder entry of a muscle it holds to the surface (no
-    stencil's third difference within ``threshold_m``), and the lattice's fit there."""
-    muscles, crossing = lattice_muscles(spans)
-    fitted = lattice_predict(axes, L, qh, muscles + crossing)
-    need = np.zeros(qh.shape[0], dtype=bool)
+def unserved_postures(fitted, cls, threshold_m):
+    """The postures where the lattice's fit (``lattice_predict``) leaves a trustworthy shoulder entry of a muscle
+    it holds to the surface (no stencil's third difference within ``threshold_m``)."""
+    need = np.zeros(cls.shape[0], dtype=bool)
     for m, (_, rough) in fitted.items():
         for k in SHOULDER:
             need |= (cls[:, k, m] == 0) & (rough > threshold_m)
-    return need, fitted
+    return need
 
 
 def refined_blocks(axes, qh, factor):
@@ -551,7 +552,8 @@ def held_out_classes(args):
 def cmd_refine(args):
     _, spans, c = held_out_classes(args)
     axes, L = load_lattice(args.lattice_cache)
-    need, _ = unserved_postures(axes, L, c["q"], c["cls"], spans, args.threshold * 1e-3)
+    muscles, crossing = lattice_muscles(spans)
+    need = unserved_postures(lattice_predict(axes, L, c["q"], muscles + crossing), c["cls"], args.threshold * 1e-3)
     os.makedirs(args.cache, exist_ok=True)
     np.savez(os.path.join(args.cache, "need.npz"), need=need, threshold_mm=args.threshold)
     sys.stderr.write("%d held-out postures where the lattice leaves a trustworthy entry to the surface\n" % need.sum())
@@ -603,13 +605,15 @@ def refinement_storage(L, muscles, threshold_m, factors):
     return out
 
 
-def refine_fit(refine_cache, lattice_cache, spans, cls, err, qh, Rh, threshold_m, scan=None):
+def refine_fit(refine_cache, lattice, spans, cls, err, qh, Rh, threshold_m, jump=None, disc=None):
     """The shoulder's joint group with the lattice refined around the postures it leaves to the surface: each
     refinement (in ascending factor) serves the entries that the coarser ones left, where its smoothest stencil is
-    within the threshold; what refining the whole lattice's rough cells would store."""
-    axes, L = load_lattice(lattice_cache)
+    within the threshold; what refining the whole lattice's rough cells would store. ``lattice``: what
+    ``lattice_fit`` returns for the lattice refined; ``jump`` and ``disc``: the scan's distances
+    (``length_jump_distance``, ``discontinuity_distance``), for what lies next to the entries it leaves."""
+    axes, L, fitted = lattice
     z = np.load(os.path.join(refine_cache, "need.npz"))
-    need, fitted = unserved_postures(axes, L, qh, cls, spans, threshold_m)
+    need = unserved_postures(fitted, cls, threshold_m)
     if not np.array_equal(need, z["need"]) or abs(float(z["threshold_mm"]) - threshold_m * 1e3) > 1e-12:
         raise SystemExit("error: %s was refined for another lattice, classes or threshold (rerun refine)" % refine_cache)
     muscles, crossing = lattice_muscles(spans)
@@ -638,11 +642,10 @@ def refine_fit(refine_cache, lattice_cache, spans, cls, err, qh, Rh, threshold_m
 
     print("refining the lattice around the %d held-out postures it leaves a trustworthy shoulder entry to the "
           "surface (third difference above %g mm):" % (idx.size, threshold_m * 1e3))
-    if scan is not None:
+    if jump is not None and disc is not None:
         # what lies next to the entries the lattice leaves: a length jump (along any shoulder axis; the classes
         # exclude one only along the entry's own coordinate) or a kink, nearer than any jump (a jump's own third
         # differences reach half a degree nearer than its second ones: a kink is nearer by a degree or more)
-        jump, disc = length_jump_distance(scan), discontinuity_distance(scan)
         n = jump.shape[0]
         dj, dd = [], []
         for m in held:
@@ -686,22 +689,23 @@ def cmd_analyse(args):
     import fit_moment_arm_surface as fit
     ranges, spans, c = held_out_classes(args)
     cls, err, qh, Rh = c["cls"], c["err"], c["q"], c["R"]
-    disc, scan = None, None
+    jump, disc = None, None
     if args.scan_cache:
         scan = load_chunks(args.scan_cache, "heldout", ("lines", "q"))
-        jump_distance(scan, spans, cls, err)
+        jump = jump_distance(scan, spans, cls, err)
         disc = discontinuity_distance(scan)
     if args.samples_cache:
         local_linear(spans, cls, qh, Rh, err, training_samples(args.samples_cache, ranges),
                      [int(v) for v in args.knn_counts.split(",")])
+    if args.refine_cache and (not args.lattice_cache or "," in args.lattice_cache):
+        raise SystemExit("error: --refine-cache needs the one --lattice-cache it refines")
+    lattice = None
     for cache in filter(None, (args.lattice_cache or "").split(",")):
-        lattice_fit(cache, spans, cls, err, qh, Rh, [float(v) for v in args.lattice_thresholds.split(",")],
-                    fd=c["fd"], disc=disc)
+        lattice = lattice_fit(cache, spans, cls, err, qh, Rh, [float(v) for v in args.lattice_thresholds.split(",")],
+                              fd=c["fd"], disc=disc)
     if args.refine_cache:
-        if not args.lattice_cache or "," in args.lattice_cache:
-            raise SystemExit("error: --refine-cache needs the one --lattice-cache it refines")
-        refine_fit(args.refine_cache, args.lattice_cache, spans, cls, err, qh, Rh, args.refine_threshold * 1e-3,
-                   scan=scan)
+        refine_fit(args.refine_cache, lattice, spans, cls, err, qh, Rh, args.refine_threshold * 1e-3, jump=jump,
+                   disc=disc)
     if args.lengths_cache:
         lengths = load_chunks(args.lengths_cache, "lengths", ("L", "q"))
         for name in args.muscles.split(","):

@@ -65,7 +65,7 @@ fn sensor_error(e: Error) -> PyErr {
 /// Fits one wearable-sensor recording as `tremorplan infer --sensor` does (the library's
 /// [`infer_sensor_recording`]): (inference, warnings, sources, drive.csv, the sensor's report as JSON).
 /// `band_auto`: the band is the default (`band` not given), which the fit may cut below the accelerometer's
-/// second harmonic.
+/// second harmonic; `trust_units`: read the sensor's channels as declared.
 #[allow(clippy::too_many_arguments)]
 fn infer_sensor_file(
     py: Python<'_>,
@@ -76,6 +76,7 @@ fn infer_sensor_file(
     options: &SensorOptions,
     resolution_hz: f64,
     band_auto: bool,
+    trust_units: bool,
 ) -> PyResult<Inferred> {
     let mut paths = Vec::with_capacity(inputs.len());
     for input in inputs {
@@ -99,6 +100,7 @@ fn infer_sensor_file(
         windows: &options.windows,
         gyro_units: options.gyro_units.as_deref(),
         acc_units: options.acc_units.as_deref(),
+        trust_units,
         resolution_hz,
         band_auto,
     };
@@ -201,6 +203,7 @@ pub fn infer(
             &sensor,
             resolution_hz,
             band.is_none(),
+            trust_units,
         );
     }
     for (given, parameter) in [

@@ -179,6 +179,24 @@ def test_the_default_band_is_cut_below_the_accelerometers_second_harmonic_as_on_
           f"chi2 {whole.reduced_chi2:.2f} -> {cut['fitted_reduced_chi2']:.2f}")
 
 
+def test_a_watch_whose_gyroscope_is_rad_s_declared_deg_s_is_refused_as_on_the_cli(cli, watch, tmp_path):
+    csv, _ = watch
+    # the same numbers, their columns renamed deg/s: 57 times too small as declared
+    text = csv.read_text().replace("gyro_x_rad_s", "gyro_x_deg_s").replace("gyro_y_rad_s", "gyro_y_deg_s")
+    wrong = tmp_path / "rad-as-deg.csv"
+    wrong.write_text(text.replace("gyro_z_rad_s", "gyro_z_deg_s"))
+    out = tmp_path / "cli"
+    completed = cli("infer", wrong, "--sensor", "forearm", "--posture", 4, "--out", out, check=False)
+    assert completed.returncode == 2 and not out.exists()
+    with pytest.raises(tp.TremorplanError) as e:
+        tp.infer(wrong, sensor="forearm", postures=4)
+    assert "they are rad/s" in str(e.value) and str(e.value) in completed.stderr, (str(e.value), completed.stderr)
+    # read as declared on request: a fit the model cannot explain
+    fit = tp.infer(wrong, sensor="forearm", postures=4, trust_units=True)
+    assert fit.reduced_chi2 > 20, fit.reduced_chi2
+    print(f"rad/s declared deg/s: refused ({e.value}); trusted, reduced chi2 {fit.reduced_chi2:.1f}")
+
+
 def test_a_watch_off_the_forearms_axis_equals_the_cli(cli, watch, tmp_path):
     csv, _ = watch
     out = tmp_path / "offset"

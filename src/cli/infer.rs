@@ -52,7 +52,9 @@ pub struct InferArgs {
     units: Units,
     /// Read every recording's angles in the unit declared (--units, or a motion file's inDegrees) without the
     /// check that refuses angles implausible in it; for angles truly in degrees that stay within 3.14° of
-    /// zero (a small tremor at a neutral joint recorded alone, or angles with their mean removed).
+    /// zero (a small tremor at a neutral joint recorded alone, or angles with their mean removed). With
+    /// --sensor: read the gyroscope and accelerometer as declared, without the check that refuses numbers
+    /// contradicting their units (`tremorplan tremor --help`).
     #[arg(long)]
     trust_units: bool,
     /// The longest recording read (hours; default 168, 7 days). Recordings are streamed (memory does not grow
@@ -285,6 +287,7 @@ pub fn run(args: InferArgs, console: &mut Console) -> Result<Outcome> {
             windows: &args.windows,
             gyro_units: args.gyro_units.as_deref(),
             acc_units: args.acc_units.as_deref(),
+            trust_units: args.trust_units,
             resolution_hz: args.resolution,
             band_auto: args.band.is_none(),
         };

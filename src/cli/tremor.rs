@@ -71,6 +71,11 @@ pub struct TremorArgs {
     /// The accelerometer unit of a CSV whose header does not state it: g or m/s2.
     #[arg(long, value_name = "UNIT")]
     acc_units: Option<String>,
+    /// Read the gyroscope and accelerometer in the units declared without the check that refuses numbers
+    /// contradicting them (a mean |acceleration| far from gravity's, a gyroscope turning the sensor 57 times
+    /// more or less than the accelerometer's gravity shows, an angular velocity beyond 4000 deg/s).
+    #[arg(long)]
+    trust_units: bool,
     /// Write windows.csv, summary.json, summary.md, tremor.svg and provenance.json into the folder DIR.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -113,7 +118,12 @@ pub fn run(args: TremorArgs, console: &mut Console) -> Result<Outcome> {
     let units = crate::recording::imu::CsvUnits::parse(args.gyro_units.as_deref(), args.acc_units.as_deref())?;
     // Refuse an output folder that cannot be replaced before reading days of data.
     let mut out = OutputDir::create(&args.out, "tremor")?;
-    let mut source = crate::recording::tsdf::open_imu(&args.recording, units)?;
+    let check = if args.trust_units {
+        crate::recording::units::UnitCheck::Trust
+    } else {
+        crate::recording::units::UnitCheck::Plausibility
+    };
+    let mut source = crate::recording::tsdf::open_imu(&args.recording, units, check)?;
     let bar = console.progress();
     bar.begin(
         &format!("reading {}", args.recording.display()),

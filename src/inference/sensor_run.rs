@@ -20,6 +20,7 @@ use crate::model::{Model, Posture};
 use crate::recording::imu::{CsvUnits, STANDARD_GRAVITY};
 use crate::recording::spectrum::Band;
 use crate::recording::tsdf::open_imu;
+use crate::recording::units::UnitCheck;
 use crate::tremor::{Definitions, TremorSettings, analyze};
 
 /// The sensor options of a fit, as given (the command line's strings); [`infer_sensor_recording`] checks them
@@ -41,6 +42,9 @@ pub struct SensorRequest<'a> {
     pub gyro_units: Option<&'a str>,
     /// The accelerometer's unit of a CSV whose header does not state it (`g`, `m/s2`).
     pub acc_units: Option<&'a str>,
+    /// Read the sensor's channels as declared, without the check that refuses numbers contradicting their
+    /// units ([`crate::recording::imu_units`]; `--trust-units`).
+    pub trust_units: bool,
     /// The Welch resolution (Hz).
     pub resolution_hz: f64,
     /// `true` when the settings' band is the default rather than one the user chose: then, with an
@@ -139,6 +143,7 @@ pub struct SensorRun {
 ///     windows: "all",
 ///     gyro_units: None,
 ///     acc_units: None,
+///     trust_units: false,
 ///     resolution_hz: 0.25,
 ///     band_auto: true,
 /// };
@@ -162,6 +167,7 @@ pub struct SensorRun {
 ///     windows: "all",
 ///     gyro_units: None,
 ///     acc_units: None,
+///     trust_units: false,
 ///     resolution_hz: 0.25,
 ///     band_auto: true,
 /// };
@@ -193,6 +199,11 @@ pub fn infer_sensor_recording(
     };
     let path: &Path = path;
     let units = CsvUnits::parse(request.gyro_units, request.acc_units)?;
+    let check = if request.trust_units {
+        UnitCheck::Trust
+    } else {
+        UnitCheck::Plausibility
+    };
     let placement = SensorPlacement::from_options(model, request.site, request.distance_m, request.offset_m)?;
     let Some(p) = posture else {
         return Err(Error::usage(
@@ -221,7 +232,7 @@ pub fn infer_sensor_recording(
     let selection = match request.windows {
         "all" => WindowSelection::All,
         "tremor" => {
-            let mut source = open_imu(path, units)?;
+            let mut source = open_imu(path, units, check)?;
             let result = analyze(source.as_mut(), &tremor_settings, &mut |_| {})?;
             let tremor = result.windows.iter().filter(|w| w.tremor).count();
             note(&format!(
@@ -255,7 +266,8 @@ pub fn infer_sensor_recording(
         offset_m: placement.offset_m,
         mounting,
     };
-    let mut source = open_imu(path, units)?;
+    let mut source = open_imu(path, units, check)?;
+    let declared_gyro = source.info().gyro_unit;
     // With the default band, the spectra reach down to where its lower edge may move (the band rule below).
     let spectra_band = if request.band_auto {
         search_band(settings.spectral.band)?
@@ -270,6 +282,7 @@ pub fn infer_sensor_recording(
         selection,
     )?;
     let source = path.display().to_string();
+    let checked = (check == UnitCheck::Plausibility).then(|| spectrum.clone());
     let fitted = infer_sensor_with_band_rule(
         model,
         spectrum,
@@ -281,6 +294,29 @@ pub fn infer_sensor_recording(
         &source,
         note,
     )?;
+    if let Some(spectrum) = checked {
+        let fit = |s: SensorSpectrum| {
+            infer_sensor_with_band_rule(
+                model,
+                s,
+                &setup,
+                &posture,
+                settings,
+                request.windows,
+                request.band_auto,
+                &source,
+                &mut |_| {},
+            )
+            .map(|run| run.inference.reduced_chi2)
+        };
+        if let Some(implausible) = gyroscope_unit_by_fit(&spectrum, declared_gyro, fitted.inference.reduced_chi2, fit)?
+        {
+            return Err(Error::Invalid {
+                location: Location::file(source),
+                message: implausible.message(),
+            });
+        }
+    }
     let (inference, report, mut warnings) = (fitted.inference, fitted.report, fitted.warnings);
     if let Some(n) = report.mounting.gravity_norm_m_s2 {
         if (n - STANDARD_GRAVITY).abs() > 0.1 * STANDARD_GRAVITY {
@@ -308,6 +344,60 @@ pub fn infer_sensor_recording(
         settings: fitted.settings,
         warnings,
     })
+}
+
+/// A fit whose reduced χ² exceeds this is tried again with the gyroscope's numbers in the other unit
+/// ([`gyroscope_unit_by_fit`]): far above any fit of a recording in its right units seen (the PPP watch, the
+/// worst real case, 7.2; the synthetic watch with the accelerometer's harmonic in the band, 11.5).
+pub const UNIT_REFIT_REDUCED_CHI2: f64 = 20.0;
+
+/// The other unit is taken as the recording's when its fit's reduced χ² is at most this fraction of the
+/// declared unit's.
+pub const UNIT_REFIT_GAIN: f64 = 0.1;
+
+/// With a fit as poor as [`UNIT_REFIT_REDUCED_CHI2`] (`declared_reduced_chi2`), the fit (`fit`, the same
+/// settings) of `spectrum` with the gyroscope's numbers read in the other unit of deg/s and rad/s: when its
+/// reduced χ² is at most [`UNIT_REFIT_GAIN`] of the declared one's, the declared unit is refused. The
+/// readers' own check ([`crate::recording::imu_units`]) needs the sensor to turn; this one, the sensor's
+/// model, finds the unit of a tremor recorded at one posture too (rad/s declared deg/s: the synthetic watch
+/// of PT 0.1 MVC, `tests/it/imu_units.rs`, fits at a reduced χ² of 133 as declared and 0.83 in rad/s).
+///
+/// ```
+/// use tremorplan::inference::sensor_run::gyroscope_unit_by_fit;
+/// use tremorplan::recording::imu::GyroUnit;
+/// # fn check(spectrum: &tremorplan::inference::sensor_spectrum::SensorSpectrum) -> tremorplan::Result<()> {
+/// // a good fit is not tried again
+/// let never = |_| -> tremorplan::Result<f64> { unreachable!() };
+/// assert_eq!(gyroscope_unit_by_fit(spectrum, GyroUnit::DegPerS, 1.2, never)?, None);
+/// # Ok(()) }
+/// ```
+pub fn gyroscope_unit_by_fit(
+    spectrum: &SensorSpectrum,
+    declared: crate::recording::imu::GyroUnit,
+    declared_reduced_chi2: f64,
+    fit: impl Fn(SensorSpectrum) -> Result<f64>,
+) -> Result<Option<crate::recording::imu_units::Implausible>> {
+    use crate::recording::imu::GyroUnit;
+    // (a NaN χ² is no evidence either)
+    if declared_reduced_chi2.is_nan() || declared_reduced_chi2 <= UNIT_REFIT_REDUCED_CHI2 {
+        return Ok(None);
+    }
+    // SI values as read; the other unit's numbers give them times this
+    let factor = match declared {
+        GyroUnit::RadPerS => std::f64::consts::PI / 180.0,
+        GyroUnit::DegPerS => 180.0 / std::f64::consts::PI,
+    };
+    // A fit that fails in the other unit is no evidence against the declared one.
+    let Ok(other) = fit(spectrum.with_gyro_scaled(factor)) else {
+        return Ok(None);
+    };
+    Ok((other <= UNIT_REFIT_GAIN * declared_reduced_chi2).then_some(
+        crate::recording::imu_units::Implausible::GyroscopeFit {
+            declared,
+            declared_reduced_chi2,
+            other_reduced_chi2: other,
+        },
+    ))
 }
 
 /// The band a default band's spectra are computed over: from [`super::band::BAND_FLOOR_HZ`] (or the band's

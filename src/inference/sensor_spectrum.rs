@@ -131,6 +131,30 @@ impl SensorSpectrum {
         }
     }
 
+    /// The same spectra with the gyroscope's channels multiplied by `factor` (the cross-spectra between a
+    /// gyroscope and an accelerometer channel once, a gyroscope's auto- and cross-spectra twice): what the
+    /// recording would give were its gyroscope's numbers in another unit.
+    ///
+    /// ```
+    /// # use tremorplan::inference::sensor_spectrum::SensorSpectrum;
+    /// # fn check(s: &SensorSpectrum) {
+    /// let deg = s.with_gyro_scaled(180.0 / std::f64::consts::PI);
+    /// assert!((deg.measured[0][(0, 0)].re / s.measured[0][(0, 0)].re - 3282.8).abs() < 0.1);
+    /// # }
+    /// ```
+    pub fn with_gyro_scaled(&self, factor: f64) -> SensorSpectrum {
+        let scale = |i: usize| if i < 3 { factor } else { 1.0 };
+        let mut scaled = self.clone();
+        for m in &mut scaled.measured {
+            for i in 0..m.nrows() {
+                for j in 0..m.ncols() {
+                    m[(i, j)] *= scale(i) * scale(j);
+                }
+            }
+        }
+        scaled
+    }
+
     /// The mean specific force as a vector, if measured.
     pub fn mean_acc(&self) -> Option<Vector3<f64>> {
         self.mean_acc_m_s2.map(Vector3::from)

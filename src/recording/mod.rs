@@ -24,7 +24,8 @@
 //! Every input error names the file, the line and the column where it applies and what was expected; nothing
 //! this module returns holds a NaN or an infinity. The readers also refuse angles implausible in their
 //! declared unit (radians declared as degrees, or degrees as radians): the rule, its thresholds and their
-//! sources are in [`units`].
+//! sources are in [`units`]; the IMU readers' sources refuse a gyroscope or an accelerometer whose numbers
+//! contradict their declared units ([`imu_units`]).
 //!
 //! ```
 //! use tremorplan::recording::{read, spectrum, AngleUnit};
@@ -49,6 +50,7 @@
 
 pub mod dh;
 pub mod imu;
+pub mod imu_units;
 pub mod read;
 pub mod resample;
 pub mod spectrum;

@@ -41,6 +41,8 @@ use std::path::{Path, PathBuf};
 use serde_json::{Map, Value};
 
 use super::imu::{AccUnit, GyroUnit, ImuChunk, ImuInfo, ImuSource};
+use super::imu_units::UnitCheckedSource;
+use super::units::UnitCheck;
 use crate::error::{Error, Location, Result};
 
 /// The largest TSDF metadata file read (bytes): metadata is a few kilobytes.
@@ -634,7 +636,9 @@ impl ImuSource for TsdfReader {
 }
 
 /// Opens a wearable-sensor recording: an IMU CSV (a `.csv` file, read with `units` where its header does not
-/// state them) or a TSDF recording (its metadata file, or its folder: [`metadata_path`]).
+/// state them) or a TSDF recording (its metadata file, or its folder: [`metadata_path`]). With
+/// [`UnitCheck::Plausibility`] the recording is refused at its end when its numbers contradict the declared
+/// units ([`super::imu_units`]).
 ///
 /// ```
 /// use tremorplan::recording::imu::CsvUnits;
@@ -642,17 +646,19 @@ impl ImuSource for TsdfReader {
 /// std::fs::create_dir_all(&dir).unwrap();
 /// let csv = dir.join("watch.csv");
 /// std::fs::write(&csv, "time_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s\n0,0,0,0\n0.01,0,0,0\n").unwrap();
-/// let source = tremorplan::recording::tsdf::open_imu(&csv, CsvUnits::default()).unwrap();
+/// let check = tremorplan::recording::units::UnitCheck::Plausibility;
+/// let source = tremorplan::recording::tsdf::open_imu(&csv, CsvUnits::default(), check).unwrap();
 /// assert!(!source.info().has_accelerometer);
 /// # std::fs::remove_dir_all(&dir).unwrap();
 /// ```
-pub fn open_imu(path: &Path, units: super::imu::CsvUnits) -> Result<Box<dyn ImuSource>> {
+pub fn open_imu(path: &Path, units: super::imu::CsvUnits, check: UnitCheck) -> Result<Box<dyn ImuSource>> {
     let is_csv = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    if is_csv {
-        Ok(Box::new(super::imu::open_csv(path, units)?))
+    let inner: Box<dyn ImuSource> = if is_csv {
+        Box::new(super::imu::open_csv(path, units)?)
     } else {
-        Ok(Box::new(TsdfReader::open(&metadata_path(path)?)?))
-    }
+        Box::new(TsdfReader::open(&metadata_path(path)?)?)
+    };
+    Ok(Box::new(UnitCheckedSource::new(inner, check)))
 }
 
 /// The metadata file of a TSDF recording given as a file or a folder: a folder must hold exactly one

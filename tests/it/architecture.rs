@@ -116,7 +116,7 @@ const FOLDER_LAYERS: &[(&str, &[&[&str]])] = &[
         &[
             // Welch averaging of segments, below the spectral analysis that uses it.
             &["units", "dh", "welch", "imu"],
-            &["spectrum"],
+            &["spectrum", "imu_units"],
             // Wearable-sensor readers on the IMU chunk types, then resampling onto a uniform grid.
             &["tsdf", "resample"],
             &["read", "write"],

@@ -16,6 +16,7 @@ mod gains;
 mod hardening;
 mod html_report;
 mod imu;
+mod imu_units;
 mod inference;
 mod inference_fit;
 mod inference_study;

@@ -17,6 +17,12 @@
 //! **A given mounting.** The measured gravity is compared with the one the posture and the mounting predict:
 //! the angle between them says how far the forearm's (or the hand's) actual posture was from the one given
 //! ([`MountingReport::gravity_angle_deg`]), and is a warning above [`GRAVITY_TOLERANCE_DEG`].
+//!
+//! **A second search.** The quick fit's χ² can be flat over ψ where the full fit's basin is a few degrees wide,
+//! so that the search above stops in a wrong basin. Where its fit is poorer than [`DENSE_SEARCH_REDUCED_CHI2`],
+//! ψ is searched again with full fits on a grid every [`DENSE_STEP_DEG`] (and the golden section on them);
+//! the second search's profile is reported when its fit is no longer poor and the first's best lies beyond its
+//! threshold ([`MountingReport::dense_search`]).
 
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -45,6 +51,16 @@ pub const FINE_STEP_DEG: f64 = 4.0;
 /// The widest scan on each side of the best ψ (degrees); coarse points beyond it whose quick χ² is within the
 /// threshold are consistent too, and their intervals join the union.
 pub const FINE_SPAN_DEG: f64 = 45.0;
+
+/// A profile whose fit is poorer than this reduced χ² is searched again with full fits
+/// ([`DENSE_STEP_DEG`]): the quick fit's χ² can be flat over ψ where the full fit's basin is a few degrees
+/// wide (a clean, small tremor: a synthetic watch of PT 0.01 MVC, 40 s at 30 dB, quick χ² 7.6–9.0 million
+/// over the whole circle, full χ² 8,600 in its basin at 25° and 0.25–0.34 million elsewhere; the quick search
+/// stopped at 6°, reduced χ² 370, and named TMIN). 2 is where the sensor study calls a fit poor.
+pub const DENSE_SEARCH_REDUCED_CHI2: f64 = 2.0;
+
+/// The step of the full fits' grid of a second search (degrees).
+pub const DENSE_STEP_DEG: f64 = 5.0;
 
 /// A given mounting's gravity more than this far (degrees) from the measured one is a warning: twice a
 /// goniometer's error at the forearm, as [`crate::inference::warnings::POSTURE_TOLERANCE_RAD`].
@@ -96,6 +112,10 @@ pub struct MountingReport {
     pub consistent_psi_deg: Vec<f64>,
     /// χ²(ψ) at every ψ evaluated, in increasing ψ.
     pub profile: Vec<ProfilePoint>,
+    /// Whether the fit is the second search's: ψ searched again on a grid of full fits every
+    /// [`DENSE_STEP_DEG`], because the first search's fit was poorer than [`DENSE_SEARCH_REDUCED_CHI2`], the
+    /// second's is not, and the first's best lay outside the second's consistent range (a different basin).
+    pub dense_search: bool,
     /// The measured mean specific force (m/s², sensor axes), with an accelerometer.
     pub gravity_measured_m_s2: Option<[f64; 3]>,
     /// Its magnitude (m/s²): 9.81 for a sensor that was still on average.
@@ -236,6 +256,7 @@ pub fn infer_sensor(
                 psi_deg: None,
                 consistent_psi_deg: Vec::new(),
                 profile: Vec::new(),
+                dense_search: false,
                 gravity_measured_m_s2: gravity.map(|g| [g.x, g.y, g.z]),
                 gravity_norm_m_s2: gravity.map(|g| g.norm()),
                 gravity_angle_deg: angle,
@@ -253,7 +274,27 @@ pub fn infer_sensor(
                     ),
                 ));
             };
-            profile_mounting(model, chain, setup, posture, settings, &g, &observe)?
+            let first = profile_mounting(model, chain, setup, posture, settings, &g, &observe, false)?;
+            if first.0.reduced_chi2 > DENSE_SEARCH_REDUCED_CHI2 {
+                // It replaces the first only where it explains the recording (its fit no longer poor) and the
+                // first's best is not consistent with its own (χ² beyond its threshold: a different basin, not
+                // the same one found again a little lower). Where both fits are poor the model does not hold,
+                // and a lower χ² in another basin is no better evidence of the mounting (the sensor study: such
+                // replacements lost more planted muscles than they found). A second search that fails leaves
+                // the first standing.
+                match profile_mounting(model, chain, setup, posture, settings, &g, &observe, true) {
+                    Ok(dense)
+                        if dense.0.reduced_chi2 <= DENSE_SEARCH_REDUCED_CHI2
+                            && dense.0.chi2_min + dense.0.threshold < first.0.chi2_min =>
+                    {
+                        dense
+                    }
+                    Ok(_) | Err(Error::Solver(_)) => first,
+                    Err(e) => return Err(e),
+                }
+            } else {
+                first
+            }
         }
     };
     let m = Matrix3::from_fn(|i, j| mounting.mounting[i][j]);
@@ -307,6 +348,9 @@ fn wrap_deg(d: f64) -> f64 {
     d.rem_euclid(360.0)
 }
 
+/// The profile of ψ (module docs); `dense`: the coarse grid and the golden section with full fits, the grid
+/// every [`DENSE_STEP_DEG`] (the second search).
+#[allow(clippy::too_many_arguments)]
 fn profile_mounting(
     model: &Model,
     chain: &Chain,
@@ -315,6 +359,7 @@ fn profile_mounting(
     settings: &InferenceSettings,
     g: &nalgebra::Vector3<f64>,
     observe: &(dyn Fn(Matrix3<f64>) -> Result<Observation> + Sync),
+    dense: bool,
 ) -> Result<(Inference, MountingReport)> {
     let q0 = posture.angles_rad;
     let mounting_at = |deg: f64| gravity_mounting(chain, &q0, setup.site, g, deg.to_radians());
@@ -326,11 +371,17 @@ fn profile_mounting(
     };
     let chi2_at = |deg: f64| -> Result<f64> { solved(fit_chi2(model, &[observe(mounting_at(deg))?], settings, false)) };
     let quick_at = |deg: f64| -> Result<f64> { solved(fit_chi2(model, &[observe(mounting_at(deg))?], settings, true)) };
-    let coarse: Vec<(f64, f64)> = (0..COARSE_STEPS)
+    let steps = if dense {
+        (360.0 / DENSE_STEP_DEG).round() as usize
+    } else {
+        COARSE_STEPS
+    };
+    let grid_at = |deg: f64| if dense { chi2_at(deg) } else { quick_at(deg) };
+    let coarse: Vec<(f64, f64)> = (0..steps)
         .into_par_iter()
         .map(|k| {
-            let psi_deg = k as f64 * 360.0 / COARSE_STEPS as f64;
-            quick_at(psi_deg).map(|chi2| (psi_deg, chi2))
+            let psi_deg = k as f64 * 360.0 / steps as f64;
+            grid_at(psi_deg).map(|chi2| (psi_deg, chi2))
         })
         .collect::<Result<Vec<(f64, f64)>>>()?;
     let best = coarse
@@ -338,9 +389,9 @@ fn profile_mounting(
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .copied()
         .expect("a grid");
-    // Golden-section search of the quick χ² in [best − step, best + step].
-    let step = 360.0 / COARSE_STEPS as f64;
-    let (psi_star, _) = golden_section(&quick_at, best.0 - step, best.0 + step, GOLDEN_STEPS)?;
+    // Golden-section search of the grid's χ² in [best − step, best + step].
+    let step = 360.0 / steps as f64;
+    let (psi_star, _) = golden_section(&grid_at, best.0 - step, best.0 + step, GOLDEN_STEPS)?;
     let star = ProfilePoint {
         psi_deg: psi_star,
         chi2: chi2_at(psi_star)?,
@@ -384,7 +435,7 @@ fn profile_mounting(
             .map(|&(psi_deg, chi2)| ProfilePoint {
                 psi_deg,
                 chi2,
-                quick: true,
+                quick: !dense,
             }),
     );
     points.sort_by(|a, b| a.psi_deg.total_cmp(&b.psi_deg));
@@ -507,6 +558,7 @@ fn profile_mounting(
         psi_deg: Some(reported.psi_deg),
         consistent_psi_deg: all_consistent,
         profile: points,
+        dense_search: dense,
         gravity_measured_m_s2: Some([g.x, g.y, g.z]),
         gravity_norm_m_s2: Some(g.norm()),
         gravity_angle_deg: Some(0.0),

@@ -75,6 +75,11 @@ pub struct SpectrumRow<'a> {
     pub psd_unit: String,
 }
 
+/// What fit.md and plan.html add when the mounting's second search is reported
+/// ([`crate::inference::sensor_fit::MountingReport::dense_search`]).
+pub const SECOND_SEARCH: &str = " The quick search's fit was poor (reduced χ² above 2), so ψ was searched a second time with full \
+                                 fits every 5°; that search found another basin, which explains the recording, and it is the one reported.";
+
 /// The rows of spectra.csv: every recording, DOF and bin of the band.
 pub fn spectrum_rows(inference: &Inference) -> Vec<SpectrumRow<'_>> {
     let mut rows = Vec::new();
@@ -213,14 +218,15 @@ fn sensor_section(md: &mut String, s: &SensorReport) {
             md,
             "Mounting unknown: gravity fixes two of its three angles; the third (ψ, a turn about the vertical) was \
              profiled: best ψ = {psi:.1}°, consistent with the recording (χ² within the threshold): {} of the {} \
-             angles evaluated ({}). Intervals are the union over them.\n",
+             angles evaluated ({}). Intervals are the union over them.{}\n",
             m.consistent_psi_deg.len(),
             m.profile.len(),
             m.consistent_psi_deg
                 .iter()
                 .map(|d| format!("{d:.0}°"))
                 .collect::<Vec<_>>()
-                .join(", ")
+                .join(", "),
+            if m.dense_search { SECOND_SEARCH } else { "" }
         )
         .unwrap(),
         (false, None) => {}

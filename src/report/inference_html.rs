@@ -225,9 +225,14 @@ fn sensor_section(s: &crate::inference::sensor_fit::SensorReport) -> String {
             out,
             "<p>Mounting unknown: gravity fixes two of its three angles; the third (a turn about the vertical) \
              was profiled: best {psi:.1}°, and {} of the {} angles tried are consistent with the recording. The \
-             intervals cover all of them.</p>\n",
+             intervals cover all of them.{}</p>\n",
             m.consistent_psi_deg.len(),
-            m.profile.len()
+            m.profile.len(),
+            if m.dense_search {
+                super::inference::SECOND_SEARCH
+            } else {
+                ""
+            }
         )
         .unwrap(),
         (false, None) => {}

@@ -588,3 +588,57 @@ fn a_tremor_below_the_default_band_moves_its_lower_edge_and_a_band_given_there_w
         }
     }
 }
+
+/// A clean, small tremor (PT 0.01 MVC, 40 s at 30 dB, regular time stamps) whose mounting's basin is a few
+/// degrees wide: the quick search stopped in a wrong one (ψ 6°, reduced χ² 370, TMIN the largest contributor,
+/// exit 0); the second search with full fits finds it (`sensor_fit::DENSE_SEARCH_REDUCED_CHI2`).
+#[test]
+fn a_mounting_basin_narrower_than_the_quick_search_sees_is_found_by_the_second_search() {
+    let dir = common::scratch_dir("sensor-cli-narrow-basin");
+    let csv = dir.join("watch.csv");
+    let o = tremorplan(&[
+        "simulate",
+        "--muscles",
+        "PT=0.01",
+        "--posture",
+        "4",
+        "--sensor",
+        "forearm",
+        "--snr-db",
+        "30",
+        "--duration-s",
+        "40",
+        "--mounting",
+        "-y,+x,+z",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (_, fit, _) = infer_at_posture_4(&csv, true, None, &dir.join("out"));
+    let mounting = &fit["sensor"]["mounting"];
+    let chi2 = fit["inference"]["reduced_chi2"].as_f64().unwrap();
+    let pt = fit["inference"]["muscles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["muscle"] == "PT")
+        .unwrap();
+    let (lo, hi) = (pt["min_mvc"].as_f64().unwrap(), pt["max_mvc"].as_f64().unwrap());
+    println!(
+        "second search {}: psi {:.1}°, reduced χ² {chi2:.2}, PT {:.4} ({lo:.4}–{hi:.4}) MVC against 0.01 planted",
+        mounting["dense_search"],
+        mounting["psi_deg"].as_f64().unwrap(),
+        pt["amplitude_mvc"].as_f64().unwrap()
+    );
+    assert_eq!(mounting["dense_search"], true);
+    assert!(chi2 < 2.0, "{chi2}");
+    assert!(lo <= 0.01 && 0.01 <= hi, "PT {lo}–{hi}");
+    // the mounting simulated, -y,+x,+z (the sensor's axes in the forearm's link frame, as columns)
+    let truth = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    for (i, row) in truth.iter().enumerate() {
+        for (j, t) in row.iter().enumerate() {
+            let m = mounting["mounting"][i][j].as_f64().unwrap();
+            assert!((m - t).abs() < 0.02, "mounting[{i}][{j}] {m} against {t}");
+        }
+    }
+}

@@ -283,32 +283,22 @@ pub fn infer_sensor_recording(
     )?;
     let source = path.display().to_string();
     let checked = (check == UnitCheck::Plausibility).then(|| spectrum.clone());
-    let fitted = infer_sensor_with_band_rule(
-        model,
-        spectrum,
-        &setup,
-        &posture,
-        settings,
-        request.windows,
-        request.band_auto,
-        &source,
-        note,
-    )?;
+    let fit = |s: SensorSpectrum, note: &mut dyn FnMut(&str)| {
+        infer_sensor_with_band_rule(
+            model,
+            s,
+            &setup,
+            &posture,
+            settings,
+            request.windows,
+            request.band_auto,
+            &source,
+            note,
+        )
+    };
+    let fitted = fit(spectrum, note)?;
     if let Some(spectrum) = checked {
-        let fit = |s: SensorSpectrum| {
-            infer_sensor_with_band_rule(
-                model,
-                s,
-                &setup,
-                &posture,
-                settings,
-                request.windows,
-                request.band_auto,
-                &source,
-                &mut |_| {},
-            )
-            .map(|run| run.inference.reduced_chi2)
-        };
+        let fit = |s: SensorSpectrum| fit(s, &mut |_| {}).map(|run| run.inference.reduced_chi2);
         if let Some(implausible) = gyroscope_unit_by_fit(&spectrum, declared_gyro, fitted.inference.reduced_chi2, fit)?
         {
             return Err(Error::Invalid {

@@ -684,12 +684,22 @@ pub(super) fn dof_header(file: &str, header: &[Cell]) -> Result<(usize, Vec<(usi
                 .copied()
                 .find(|d| d.name().eq_ignore_ascii_case(&cell.text))
                 .ok_or_else(|| {
-                    Error::unknown(
-                        "column",
-                        &cell.text,
-                        &valid,
-                        Some(Location::at(file, cell.line, cell.column)),
-                    )
+                    let here = Location::at(file, cell.line, cell.column);
+                    let lower = cell.text.to_ascii_lowercase();
+                    if lower.starts_with("gyro") || lower.starts_with("acc") {
+                        // A wearable sensor's file given as joint angles: say which reader it needs.
+                        return Error::Invalid {
+                            location: here,
+                            message: format!(
+                                "unknown column `{}`; valid columns: {}; a gyroscope or accelerometer column is a \
+                                 wearable sensor's recording: fit it with --sensor forearm|hand (Python: \
+                                 sensor=\"forearm\")",
+                                cell.text,
+                                valid.join(", ")
+                            ),
+                        };
+                    }
+                    Error::unknown("column", &cell.text, &valid, Some(here))
                 })?;
             dofs.push((j, dof));
         }

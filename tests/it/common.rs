@@ -66,3 +66,41 @@ pub fn run_ok_in(dir: &std::path::Path, args: &[&str]) {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// Runs the `tremorplan` binary with `args` (in the test's working directory).
+pub fn tremorplan(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_tremorplan"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+/// A process's standard error as text.
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// `csv`: a synthetic watch recording of `drive` (`PT=0.1`) in posture 4 (the forearm, 30 dB, 40 s, mounting a
+/// quarter turn about z, `-y,+x,+z`), with `extra` options of `simulate`; asserts that `simulate` exits 0.
+pub fn simulate_watch(csv: &std::path::Path, drive: &str, extra: &[&str]) {
+    let mut args = vec![
+        "simulate",
+        "--muscles",
+        drive,
+        "--posture",
+        "4",
+        "--sensor",
+        "forearm",
+        "--snr-db",
+        "30",
+        "--duration-s",
+        "40",
+        "--mounting",
+        "-y,+x,+z",
+        "-o",
+        csv.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = tremorplan(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

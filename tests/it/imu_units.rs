@@ -6,25 +6,13 @@
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use tremorplan::recording::imu::{AccUnit, GyroUnit, ImuChunk, ImuInfo, ImuSource, STANDARD_GRAVITY};
 use tremorplan::recording::imu_units::{GYRO_RATIO_LIMIT, Implausible, UnitEvidence};
 use tremorplan::recording::tsdf::TsdfReader;
 
-use crate::common::scratch_dir;
+use crate::common::{scratch_dir, simulate_watch, stderr, tremorplan};
 use crate::tremor::ppp;
-
-fn tremorplan(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tremorplan"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// Every chunk of a TSDF recording, and its info.
 fn read_all(meta: &Path) -> (ImuInfo, Vec<ImuChunk>) {
@@ -247,28 +235,10 @@ fn confused(csv: &Path, out: &Path, factor: f64, relabel: bool, acc_factor: f64)
     out.to_path_buf()
 }
 
-fn simulate_watch(dir: &Path, drive: &str) -> PathBuf {
+/// `dir/watch-DRIVE.csv`: a synthetic watch with jittered time stamps.
+fn jittered_watch(dir: &Path, drive: &str) -> PathBuf {
     let csv = dir.join(format!("watch-{drive}.csv"));
-    let o = tremorplan(&[
-        "simulate",
-        "--muscles",
-        drive,
-        "--posture",
-        "4",
-        "--sensor",
-        "forearm",
-        "--snr-db",
-        "30",
-        "--duration-s",
-        "40",
-        "--mounting",
-        "-y,+x,+z",
-        "--jitter",
-        "watch",
-        "-o",
-        csv.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    simulate_watch(&csv, drive, &["--jitter", "watch"]);
     csv
 }
 
@@ -292,7 +262,7 @@ fn infer_refuses_a_confused_gyroscope_unit_by_the_fit_and_trust_units_reads_it_a
         tremorplan(&args)
     };
     // deg/s declared rad/s, a small tremor (PT 0.01 MVC: at most 54 deg/s, under the range rule's ceiling)
-    let small = simulate_watch(&dir, "PT=0.01");
+    let small = jittered_watch(&dir, "PT=0.01");
     let deg_as_rad = confused(&small, &dir.join("deg-as-rad.csv"), 180.0 / PI, false, 1.0);
     let o = infer(&deg_as_rad, &[]);
     let e = stderr(&o);
@@ -306,7 +276,7 @@ fn infer_refuses_a_confused_gyroscope_unit_by_the_fit_and_trust_units_reads_it_a
     );
     assert!(!out.exists(), "nothing written");
     // rad/s declared deg/s (PT 0.1 MVC, relabelled)
-    let large = simulate_watch(&dir, "PT=0.1");
+    let large = jittered_watch(&dir, "PT=0.1");
     let rad_as_deg = confused(&large, &dir.join("rad-as-deg.csv"), 1.0, true, 1.0);
     let o = infer(&rad_as_deg, &[]);
     let e = stderr(&o);

@@ -2,20 +2,8 @@
 //! whole path, bad input as typed errors (exit 2), and the worked example on the real PPP watch file.
 
 use std::path::Path;
-use std::process::Command;
 
-use crate::common::{self, SHARED_ABSENT};
-
-fn tremorplan(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tremorplan"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use crate::common::{self, SHARED_ABSENT, stderr, tremorplan};
 
 /// `simulate` of PT 0.1 MVC in posture 4 on a watch (the forearm): the start of every simulated recording here.
 const WATCH_PT: [&str; 7] = [
@@ -32,20 +20,7 @@ const WATCH_PT: [&str; 7] = [
 /// about z), with `extra` options of `simulate`.
 fn simulated_watch(dir: &Path, extra: &[&str]) -> std::path::PathBuf {
     let csv = dir.join("watch.csv");
-    let mut args = WATCH_PT.to_vec();
-    args.extend_from_slice(&[
-        "--snr-db",
-        "30",
-        "--duration-s",
-        "40",
-        "--mounting",
-        "-y,+x,+z",
-        "-o",
-        csv.to_str().unwrap(),
-    ]);
-    args.extend_from_slice(extra);
-    let o = tremorplan(&args);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    common::simulate_watch(&csv, "PT=0.1", extra);
     csv
 }
 
@@ -279,6 +254,11 @@ fn bad_sensor_input_is_a_typed_error() {
         (
             vec!["infer", g, "--sensor", "forearm", "--out", out],
             &["--posture", "no joint angles"],
+        ),
+        // a sensor's file read as joint angles: the error says which reader it needs
+        (
+            vec!["infer", g, "--posture", "4", "--out", out],
+            &["gyro.csv:1:8: unknown column `gyro_x_rad_s`", "--sensor forearm|hand"],
         ),
         (
             vec!["infer", g, "--sensor", "forearm", "--posture", "4", "--out", out],
@@ -596,24 +576,7 @@ fn a_tremor_below_the_default_band_moves_its_lower_edge_and_a_band_given_there_w
 fn a_mounting_basin_narrower_than_the_quick_search_sees_is_found_by_the_second_search() {
     let dir = common::scratch_dir("sensor-cli-narrow-basin");
     let csv = dir.join("watch.csv");
-    let o = tremorplan(&[
-        "simulate",
-        "--muscles",
-        "PT=0.01",
-        "--posture",
-        "4",
-        "--sensor",
-        "forearm",
-        "--snr-db",
-        "30",
-        "--duration-s",
-        "40",
-        "--mounting",
-        "-y,+x,+z",
-        "-o",
-        csv.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    common::simulate_watch(&csv, "PT=0.01", &[]);
     let (_, fit, _) = infer_at_posture_4(&csv, true, None, &dir.join("out"));
     let mounting = &fit["sensor"]["mounting"];
     let chi2 = fit["inference"]["reduced_chi2"].as_f64().unwrap();

@@ -283,6 +283,26 @@ fn check_replaceable(target: &Path, command: &str) -> Result<()> {
     }
 }
 
+/// `v` with `digits` significant digits (plain decimals from 1e-6 to 1e6, else scientific).
+///
+/// ```
+/// use tremorplan::output::significant;
+/// assert_eq!(significant(12.345, 3), "12.3");
+/// assert_eq!(significant(0.012345, 3), "0.0123");
+/// assert_eq!(significant(0.0, 3), "0");
+/// ```
+pub fn significant(v: f64, digits: usize) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if !(-6..6).contains(&magnitude) {
+        return format!("{:.*e}", digits.saturating_sub(1), v);
+    }
+    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
 /// Formats a number so that it reads back exactly: shortest round-trip decimal, in exponent form when very
 /// small or large.
 ///

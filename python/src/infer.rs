@@ -13,9 +13,10 @@ use tremorplan::inference::sensor_run::{SensorRequest, infer_sensor_recording};
 use tremorplan::inference::warnings::{POSTURE_TOLERANCE_RAD, implausible_drive, posture_far};
 use tremorplan::inference::{InferenceSettings, Observation, Prior, infer as run_infer};
 use tremorplan::recording::spectrum::{Band, Resolution, TremorOutcome, analyze};
+use tremorplan::recording::units::UnitCheck;
 
 use crate::model::PyModel;
-use crate::recording::{Read, angle_unit, from_dict, read, unit_check};
+use crate::recording::{Read, angle_unit, from_dict, read};
 use crate::{NoTremorError, select, to_py, usage};
 
 /// One recording: a file, or one already in memory.
@@ -222,7 +223,7 @@ pub fn infer(
         }
     }
     let unit = angle_unit(units)?;
-    let check = unit_check(trust_units);
+    let check = UnitCheck::from_trust_units(trust_units);
     let outcome = py.detach(move || -> tremorplan::Result<Result<_, String>> {
         let mut recorded = Vec::new();
         let mut warnings = Vec::new();

@@ -21,15 +21,6 @@ pub fn angle_unit(units: &str) -> PyResult<AngleUnit> {
     }
 }
 
-/// The unit check: `trust_units` is the CLI's `--trust-units`.
-pub fn unit_check(trust_units: bool) -> UnitCheck {
-    if trust_units {
-        UnitCheck::Trust
-    } else {
-        UnitCheck::Plausibility
-    }
-}
-
 /// True if a CSV file's first non-comment line is the summary header (as `tremorplan infer` decides).
 pub fn is_summary(path: &Path) -> tremorplan::Result<bool> {
     if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
@@ -202,7 +193,7 @@ pub fn read_recording<'py>(
     dh: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let unit = angle_unit(units)?;
-    let check = unit_check(trust_units);
+    let check = UnitCheck::from_trust_units(trust_units);
     let read = py
         .detach(|| -> tremorplan::Result<Read> {
             match read(&path, unit, check)? {

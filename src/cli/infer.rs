@@ -179,11 +179,7 @@ impl InferConfig {
             postures,
             settings,
             unit,
-            unit_check: if a.trust_units {
-                UnitCheck::Trust
-            } else {
-                UnitCheck::Plausibility
-            },
+            unit_check: UnitCheck::from_trust_units(a.trust_units),
             max_duration_s: match a.max_hours {
                 None => DEFAULT_MAX_DURATION_S,
                 Some(h) if h.is_finite() && h > 0.0 => h * 3600.0,

@@ -118,11 +118,7 @@ pub fn run(args: TremorArgs, console: &mut Console) -> Result<Outcome> {
     let units = crate::recording::imu::CsvUnits::parse(args.gyro_units.as_deref(), args.acc_units.as_deref())?;
     // Refuse an output folder that cannot be replaced before reading days of data.
     let mut out = OutputDir::create(&args.out, "tremor")?;
-    let check = if args.trust_units {
-        crate::recording::units::UnitCheck::Trust
-    } else {
-        crate::recording::units::UnitCheck::Plausibility
-    };
+    let check = crate::recording::units::UnitCheck::from_trust_units(args.trust_units);
     let mut source = crate::recording::tsdf::open_imu(&args.recording, units, check)?;
     let bar = console.progress();
     bar.begin(

@@ -199,11 +199,7 @@ pub fn infer_sensor_recording(
     };
     let path: &Path = path;
     let units = CsvUnits::parse(request.gyro_units, request.acc_units)?;
-    let check = if request.trust_units {
-        UnitCheck::Trust
-    } else {
-        UnitCheck::Plausibility
-    };
+    let check = UnitCheck::from_trust_units(request.trust_units);
     let placement = SensorPlacement::from_options(model, request.site, request.distance_m, request.offset_m)?;
     let Some(p) = posture else {
         return Err(Error::usage(

@@ -258,12 +258,8 @@ impl Implausible {
 
 /// Four significant digits, without trailing zeros.
 fn short(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let digits = (3 - v.abs().log10().floor() as i64).max(0) as usize;
-    let text = format!("{v:.digits$}");
-    if text.contains('.') {
+    let text = crate::output::significant(v, 4);
+    if text.contains('.') && !text.contains('e') {
         text.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
         text

@@ -84,6 +84,23 @@ pub enum UnitCheck {
     Trust,
 }
 
+impl UnitCheck {
+    /// The check for a caller's `--trust-units` flag (Python `trust_units`): [`UnitCheck::Trust`] when set.
+    ///
+    /// ```
+    /// use tremorplan::recording::units::UnitCheck;
+    /// assert_eq!(UnitCheck::from_trust_units(true), UnitCheck::Trust);
+    /// assert_eq!(UnitCheck::from_trust_units(false), UnitCheck::Plausibility);
+    /// ```
+    pub fn from_trust_units(trust_units: bool) -> UnitCheck {
+        if trust_units {
+            UnitCheck::Trust
+        } else {
+            UnitCheck::Plausibility
+        }
+    }
+}
+
 /// How one channel's samples spread, in the file's own numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Spread {

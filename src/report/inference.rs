@@ -77,8 +77,14 @@ pub struct SpectrumRow<'a> {
 
 /// What fit.md and plan.html add when the mounting's second search is reported
 /// ([`crate::inference::sensor_fit::MountingReport::dense_search`]).
-pub const SECOND_SEARCH: &str = " The quick search's fit was poor (reduced χ² above 2), so ψ was searched a second time with full \
-                                 fits every 5°; that search found another basin, which explains the recording, and it is the one reported.";
+pub fn second_search_sentence() -> String {
+    use crate::inference::sensor_fit::{DENSE_SEARCH_REDUCED_CHI2, DENSE_STEP_DEG};
+    format!(
+        " The quick search's fit was poor (reduced χ² above {DENSE_SEARCH_REDUCED_CHI2}), so ψ was searched a second \
+         time with full fits every {DENSE_STEP_DEG}°; that search found another basin, which explains the recording, \
+         and it is the one reported."
+    )
+}
 
 /// The rows of spectra.csv: every recording, DOF and bin of the band.
 pub fn spectrum_rows(inference: &Inference) -> Vec<SpectrumRow<'_>> {
@@ -226,7 +232,11 @@ fn sensor_section(md: &mut String, s: &SensorReport) {
                 .map(|d| format!("{d:.0}°"))
                 .collect::<Vec<_>>()
                 .join(", "),
-            if m.dense_search { SECOND_SEARCH } else { "" }
+            if m.dense_search {
+                second_search_sentence()
+            } else {
+                String::new()
+            }
         )
         .unwrap(),
         (false, None) => {}

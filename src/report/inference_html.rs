@@ -229,9 +229,9 @@ fn sensor_section(s: &crate::inference::sensor_fit::SensorReport) -> String {
             m.consistent_psi_deg.len(),
             m.profile.len(),
             if m.dense_search {
-                super::inference::SECOND_SEARCH
+                super::inference::second_search_sentence()
             } else {
-                ""
+                String::new()
             }
         )
         .unwrap(),

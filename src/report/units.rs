@@ -26,25 +26,7 @@ pub fn amplitude_text(value: f64, stage: Stage) -> String {
     }
 }
 
-/// `v` with `digits` significant digits (plain decimals from 1e-6 to 1e6, else scientific).
-///
-/// ```
-/// use tremorplan::report::units::significant;
-/// assert_eq!(significant(12.345, 3), "12.3");
-/// assert_eq!(significant(0.012345, 3), "0.0123");
-/// assert_eq!(significant(0.0, 3), "0");
-/// ```
-pub fn significant(v: f64, digits: usize) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let magnitude = v.abs().log10().floor() as i32;
-    if !(-6..6).contains(&magnitude) {
-        return format!("{:.*e}", digits.saturating_sub(1), v);
-    }
-    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
-    format!("{v:.decimals$}")
-}
+pub use crate::output::significant;
 
 /// A relative change in percent with its sign, one decimal (`+1.4 %`), or `new (was 0)` when undefined.
 pub fn pct_text(p: Option<f64>) -> String {
